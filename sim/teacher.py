@@ -24,7 +24,7 @@ Styles:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 import mujoco
@@ -151,6 +151,7 @@ class _Leg:
     t0: float = 0.0
     progress: float = 0.0
     held_until: float | None = None
+    rest: dict[str, float] = field(default_factory=dict)  # what the pause after it holds
 
 
 class Teacher:
@@ -344,12 +345,12 @@ class Teacher:
         if self._pause_until is not None:
             leg = self._legs[self._leg]
             if now < self._pause_until:
-                return self._hold(leg.aim)
+                return self._hold(leg.rest)
             self._pause_until = None
             self._leg += 1
             if self._leg == len(self._legs):
                 self._finish(now, gave_up=False)
-                return self._hold(leg.aim)
+                return self._hold(leg.rest)
             self._start_leg(now)
         leg = self._legs[self._leg]
         self._advance(leg, now)
@@ -357,7 +358,12 @@ class Teacher:
         previous = target if self._prev_target is None else self._prev_target
         self._prev_target = target
         if leg.progress >= 1.0:
-            if arrived(self._state.q(self.world.data), leg.segment, leg.goal, leg.planned_start):
+            here = self._state.q(self.world.data)
+            if arrived(here, leg.segment, leg.goal, leg.planned_start):
+                # Pausing, a person stops pushing and holds still: what gave way to the push
+                # (a drawer that came out a little as its latch cleared) stays where it is,
+                # not sprung back to the aim.
+                leg.rest = {**leg.aim, **{j: here[j] for j in leg.segment.press}}
                 self._pause_until = now + self.rng.uniform(*self.params.pause_s)
                 self._event(now, "pause", f"teacher ({self.style}): {leg.segment.name} done")
             elif now - leg.t0 > PATIENCE * leg.duration_s + 3.0:

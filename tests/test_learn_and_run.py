@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from learning.policy import load_policy
@@ -56,3 +57,34 @@ def test_run_rejects_a_broken_policy_file_before_starting(
     broken.write_text('{"format": "tether.policy", "eces": [')
     assert main(["run", "--policy", str(broken)]) == 2
     assert "broken.json" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def cabinet_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    directory = tmp_path_factory.mktemp("cabinet")
+    demo = directory / "demo.mcap"
+    argv = ["demo", "record", "--scene", "cabinet_handle_drawer", "--teacher", "forceful"]
+    assert main([*argv, "--seed", "0", "--out", str(demo)]) == 0
+    out = directory / "policy.json"
+    assert main(["learn", "--demo", str(demo), "--out", str(out)]) == 0
+    return out
+
+
+def test_the_handle_drawer_demo_learns_the_paper_s_two_ecs(cabinet_policy: Path) -> None:
+    """RA-L Sec. VII-E: turn the handle (pulling, so the drawer giving way ends it by
+    breaking contact), then pull the drawer out."""
+    eces = load_policy(cabinet_policy).eces
+    assert [ece.end for ece in eces] == ["breaking", "making"]
+    turn, pull = (np.asarray(ece.motion) for ece in eces)
+    assert turn[2] < -0.8  # the lever goes down
+    assert pull[0] < -0.9  # the drawer comes toward the robot (base -x)
+    assert float(np.asarray(eces[0].force) @ pull) > 0.9  # the turn pulls where the drawer goes
+
+
+def test_the_handle_drawer_policy_opens_the_cabinet_door(
+    cabinet_policy: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["run", "--policy", str(cabinet_policy), "--scene", "cabinet_door", "--seed", "3"]
+    code = main([*argv, "--json"])
+    outcome = json.loads(capsys.readouterr().out)
+    assert outcome["open"] is True and code == 0, outcome

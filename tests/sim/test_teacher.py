@@ -30,6 +30,7 @@ class Demo:
     forces: np.ndarray  # (N, 3) F/T reading rotated into the base frame, noise-free
     phases: tuple[str, ...]
     pushed_bodies: frozenset[str]
+    joints: tuple[dict[str, float], ...]  # the mechanism's joints (ground truth) at 100 Hz
 
 
 @cache
@@ -45,7 +46,7 @@ def demonstrate(scene: str, style: str, seed: int | None) -> Demo:
         law = TeachMode()
         teacher = Teacher(world, style, seed, law.damping)
         site = model.site(RigNames.FT_SITE).id
-        times, positions, forces, pushed = [], [], [], set()
+        times, positions, forces, joints, pushed = [], [], [], [], set()
         arm.start_control(ControlMode.TORQUE)
         state = arm.read_once()
         teacher.attach()
@@ -59,6 +60,7 @@ def demonstrate(scene: str, style: str, seed: int | None) -> Demo:
                 times.append(state.time_s)
                 positions.append(state.ee_pose[:3, 3].copy())
                 forces.append(rot @ sensor.true_wrench()[:3])
+                joints.append(dict(arm.ground_truth()["joints"]))  # type: ignore[call-overload]
                 pushed |= {
                     model.body(b).name for b in np.flatnonzero(np.abs(data.xfrc_applied).sum(1))
                 }
@@ -72,6 +74,7 @@ def demonstrate(scene: str, style: str, seed: int | None) -> Demo:
             np.array(forces),
             tuple(e.phase for e in teacher.events),
             frozenset(pushed),
+            tuple(joints),
         )
 
 
@@ -129,6 +132,18 @@ def test_the_forceful_teacher_presses_down_while_sliding_the_lock() -> None:
     )
     # The sensor reads the mechanism pushing back up on the tool.
     assert np.median(demo.forces[sliding, 2]) > 4.0
+
+
+def test_the_teacher_never_pushes_back_what_gave_way_to_its_push() -> None:
+    """The forceful teacher pulls while turning the lever; the drawer comes out a little as
+    the latch clears. Pausing after the turn, it must not push the drawer back in: that
+    would demonstrate a motion that opening the drawer does not need."""
+    demo = demonstrate("cabinet_handle_drawer", "forceful", 1)
+    assert demo.opened and demo.succeeded
+    slide = np.array([q["handle_drawer/slide"] for q in demo.joints])
+    assert slide.max() > 0.1
+    pushed_back = np.maximum.accumulate(slide) - slide
+    assert pushed_back.max() < 1e-3, f"pushed the drawer back {1e3 * pushed_back.max():.1f} mm"
 
 
 def test_a_seeded_teacher_repeats_exactly_and_seeds_vary_it() -> None:
