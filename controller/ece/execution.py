@@ -10,6 +10,11 @@ motion settle at v_d (so the end effector moves at the demonstrated speed in fre
 presses with K_m·v_d ≈ 20 N when blocked, K_f·v_d ≈ 10 N sideways). The force direction is
 kept aligned with the observed motion: f̂ = R(m̂_h → m̂_obs) · f̂_h (eq. 3).
 
+Samples are redrawn when they point back against m̂_obs (the paper's rule) and, added here,
+when x · f̂ < −K_f/K_m: then the commanded force would pull away from the contact f̂ is
+meant to maintain. An explorative sample may otherwise overpower f̂ and undo what the
+last ECE did (on lock 4 a pin pressed into the open stop slid back through the slot).
+
 An ECE ends on a contact-changing event: *breaking* contact (≥ 10 mm of motion along f̂)
 or *making* contact (no motion in 30 consecutive trials). Which one ends it is read off
 the demonstration (``EceSpec.end``): an ECE whose segment ended where the next motion ran
@@ -140,7 +145,13 @@ class EceExecution:
         # Forward is the observed motion once there is one (eq. 2); before that, the ECE's
         # expected direction, so exploration never starts by undoing the last ECE.
         forward = self.motion_demo if self.observed_motion is None else self.observed_motion
-        self.direction = self.filter.sample(forward)
+        # Maintaining contact (Sec. V-B): the commanded force K_m·v_d·x + K_f·v_d·f̂ keeps a
+        # non-negative share along f̂, so exploring never pulls away from the contact f̂
+        # holds (a pin pressed into the open stop does not slide back through the slot).
+        g = self.gains
+        contact = self.force if float(np.linalg.norm(self.force)) > 0 else None
+        least = -g.force_gain_n_s_per_m / g.motion_gain_n_s_per_m
+        self.direction = self.filter.sample(forward, contact, least)
         self._trial_time = time_s
 
     def _finish_trial(self, position: NDArray[np.float64]) -> None:

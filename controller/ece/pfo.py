@@ -77,12 +77,21 @@ class MotionDirectionFilter:
             self.particles, np.deg2rad(self.config.predict_noise_deg), self._rng
         )
 
-    def sample(self, forward: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Draw a direction by weight; draws with ``forward`` · x ≤ 0 are redrawn (RA-L: with
-        forward = m̂_obs, no moving back and forth)."""
+    def sample(
+        self,
+        forward: NDArray[np.float64],
+        contact: NDArray[np.float64] | None = None,
+        least_contact_cosine: float = -1.0,
+    ) -> NDArray[np.float64]:
+        """Draw a direction by weight. Draws with ``forward`` · x ≤ 0 are redrawn (RA-L: with
+        forward = m̂_obs, no moving back and forth), and so are draws with ``contact`` · x
+        below ``least_contact_cosine`` (ones that would pull away from the contact the
+        ECE maintains along ``contact``)."""
         for _ in range(self.config.resample_tries):
             x = self.particles[self._rng.choice(len(self.weights), p=self.weights)]
-            if float(forward @ x) > 0.0:
+            if float(forward @ x) > 0.0 and (
+                contact is None or float(contact @ x) >= least_contact_cosine
+            ):
                 return x.copy()  # type: ignore[no-any-return]
         return forward.copy()
 

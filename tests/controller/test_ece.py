@@ -108,6 +108,42 @@ def test_pfo_never_samples_against_the_observed_motion() -> None:
     assert all(pfo.sample(observed) @ observed > 0 for _ in range(200))
 
 
+def test_pfo_never_samples_away_from_the_contact_it_maintains() -> None:
+    rng = np.random.default_rng(6)
+    pfo = MotionDirectionFilter(np.array([0.0, 1.0, 0.0]), PfoConfig(predict_noise_deg=30), rng)
+    for _ in range(30):
+        pfo.predict()
+    forward, contact = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0])
+    free = [pfo.sample(forward) @ contact for _ in range(200)]
+    assert min(free) < -0.5  # unrestricted, the wide distribution does pull away
+    kept = [pfo.sample(forward, contact, -0.5) @ contact for _ in range(200)]
+    assert min(kept) >= -0.5
+
+
+def test_a_stuck_ece_explores_without_pulling_away_from_its_contact() -> None:
+    """While stuck the ECE explores ever wider, but its commanded force keeps a
+    non-negative share along f̂: exploring never lets go of the contact f̂ holds."""
+    gains = EceGains()
+    force = np.array([0.0, 0.0, -1.0])
+    ece = EceExecution(
+        np.array([0.0, 1.0, 0.0]),
+        force,
+        gains,
+        PfoConfig(),
+        np.random.default_rng(7),
+        np.zeros(3),
+        0.0,
+        "making",
+    )
+    t, event, shares = 0.0, None, []
+    while event is None:
+        t += 0.001
+        command, event = ece.step(t, np.zeros(3), np.zeros(3))  # a wall: nothing moves
+        shares.append(float(command @ force))
+    assert event.kind == "making"
+    assert min(shares) >= -1e-9
+
+
 def test_a_blocked_ece_ends_by_making_contact_after_30_trials() -> None:
     rng = np.random.default_rng(3)
     gains = EceGains()
