@@ -317,7 +317,9 @@ def test_grasping_nothing_fails_and_grasping_within_tolerance_holds(gripper: Fra
 def test_a_hand_command_past_its_timeout_is_stopped(gripper: FrankaGripper) -> None:
     assert gripper.move(0.01, 0.1)
     with pytest.raises(DeviceTimeoutError, match="did not finish"):
-        gripper.move(0.08, 0.01, timeout_s=0.2)  # 7 s at 1 cm/s
+        # 2.3 s at 3 cm/s. Not slower: franky-sim calls the hand settled (and the move done)
+        # once it moves under 10 µm per 1 ms step, so at 1 cm/s a move may end at once.
+        gripper.move(0.08, 0.03, timeout_s=0.2)
     assert not gripper.read_state().is_moving
     assert gripper.move(0.04, 0.1)  # usable again
 
