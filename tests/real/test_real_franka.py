@@ -317,9 +317,11 @@ def test_grasping_nothing_fails_and_grasping_within_tolerance_holds(gripper: Fra
 def test_a_hand_command_past_its_timeout_is_stopped(gripper: FrankaGripper) -> None:
     assert gripper.move(0.01, 0.1)
     with pytest.raises(DeviceTimeoutError, match="did not finish"):
-        # 2.3 s at 3 cm/s. Not slower: franky-sim calls the hand settled (and the move done)
-        # once it moves under 10 µm per 1 ms step, so at 1 cm/s a move may end at once.
-        gripper.move(0.08, 0.03, timeout_s=0.2)
+        # About 1 s of motion, and a timeout under 100 ms: franky-sim ends a move once the
+        # width has changed under 10 µm per step for 100 steps, and under load in CI it has
+        # ended this move that way early (with 200 ms, 1 fresh-clone run in 3 failed). No
+        # move ends sooner than those 100 steps, so this timeout always expires first.
+        gripper.move(0.08, 0.03, timeout_s=0.05)
     assert not gripper.read_state().is_moving
     assert gripper.move(0.04, 0.1)  # usable again
 
