@@ -235,7 +235,10 @@ def test_the_arm_server_disconnecting_is_a_connection_error(
 ) -> None:
     arm = FrankaArm(robot_ip=disposable_franky_sim.host, realtime="ignore").connect()
     arm.start_control(ControlMode.TORQUE)
-    with pytest.raises(DeviceConnectionError, match="UDP receive: Timeout"):
+    # libfranka notices the dead server either by the missing state packets or, when the
+    # next command is written first, by the closed TCP connection (seen under CI load).
+    lost = "UDP receive: Timeout|server closed connection"
+    with pytest.raises(DeviceConnectionError, match=lost):
         for i in range(5000):
             if i == 100:
                 disposable_franky_sim.kill()
