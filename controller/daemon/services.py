@@ -89,6 +89,16 @@ def rss_mb() -> dict[str, float]:
 RECORD_STOP_TIMEOUT_S = 120.0
 
 
+def _metadata_records(metadata: dict[str, Any]) -> dict[str, dict[str, str]]:
+    """A request's ``metadata`` field as MCAP metadata records (name -> strings)."""
+    records: dict[str, dict[str, str]] = {}
+    for name, record in metadata.items():
+        if not isinstance(record, dict):
+            raise RequestError(f"metadata.{name}", "expected an object of strings")
+        records[str(name)] = {str(k): str(v) for k, v in record.items()}
+    return records
+
+
 class Services:
     """Args: daemon: the running daemon (devices, loop, recordings, config)."""
 
@@ -360,10 +370,7 @@ class Services:
         if path.exists() and not overwrite:
             raise RequestError("path", f"{path} exists; pass overwrite to replace it")
         records = {"tether.recording": self.daemon.recording_metadata(client)}
-        for name, record in metadata.items():
-            if not isinstance(record, dict):
-                raise RequestError(f"metadata.{name}", "expected an object of strings")
-            records[str(name)] = {str(k): str(v) for k, v in record.items()}
+        records.update(_metadata_records(metadata))
         return path, channels, records
 
     def _start_recording(
@@ -388,11 +395,7 @@ class Services:
         metadata = f.mapping("metadata", {})
         at_time = f.number("at_time_s", 0.0, 1e9, default=None)
         f.finish()
-        records: dict[str, dict[str, str]] = {}
-        for name, record in metadata.items():
-            if not isinstance(record, dict):
-                raise RequestError(f"metadata.{name}", "expected an object of strings")
-            records[str(name)] = {str(k): str(v) for k, v in record.items()}
+        records = _metadata_records(metadata)
         path = None if text is None else str(self._resolve_path(text))
         try:
             if at_time is None:
