@@ -99,17 +99,12 @@ def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
     # frame belongs with the state logged nearest to it (whatever the pace of the sim).
     logged = np.array(state_log_ns, dtype=np.int64)
     image_log = np.array(image_log_ns, dtype=np.int64)
-    right = np.clip(np.searchsorted(logged, image_log), 1, max(len(logged) - 1, 1))
-    left = right - 1
-    nearer_left = np.abs(image_log - logged[left]) <= np.abs(
-        logged[np.minimum(right, len(logged) - 1)] - image_log
-    )
-    nearest = (
-        np.where(nearer_left, left, np.minimum(right, len(logged) - 1))
-        if len(logged) > 1
-        else np.zeros(len(image_log), dtype=np.int64)
-    )
-    image_t = t[nearest] if len(image_log) else np.zeros(0)
+    last = len(logged) - 1
+    right = np.clip(np.searchsorted(logged, image_log), min(1, last), last)
+    left = np.maximum(right - 1, 0)
+    nearer_left = np.abs(image_log - logged[left]) <= np.abs(logged[right] - image_log)
+    nearest = np.where(nearer_left, left, right)
+    image_t = t[nearest]
     return Demonstration(
         path=path,
         times_s=t,
