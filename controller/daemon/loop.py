@@ -41,7 +41,7 @@ from controller.daemon.skills.runner import SkillRunner
 from controller.daemon.timing import LoopTiming, Pacer
 from controller.daemon.watchdog import CommandWatchdog
 from controller.laws import ModelTerms
-from controller.laws.teach import TeachMode
+from controller.laws.teach import TEACH_DAMPING
 from drivers.arm import Arm, ArmState, ControlMode, TorqueCommand
 from drivers.errors import ControlError, DeviceTimeoutError, DriverError
 from drivers.force_torque import ForceTorqueSensor, WrenchSample
@@ -715,7 +715,7 @@ class ControlLoop:
     # -- simulation ---------------------------------------------------------------------------
     def teach_damping(self) -> NDArray[np.float64]:
         """Joint damping (7,) [Nm s/rad] of teach mode (what a demonstrator feels)."""
-        return TeachMode().damping.copy()
+        return TEACH_DAMPING.copy()
 
     def after_world_change(self) -> None:
         """After a sim reset or scene change (loop thread): forget everything tied to the old
