@@ -16,15 +16,22 @@ from tether.cli import main
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+def record_and_learn(directory: Path, scene: str, *learn_args: str) -> Path:
+    """``tether demo record`` a forceful seeded demonstration on ``scene``, then ``tether
+    learn`` it (with ``learn_args``); the policy's path."""
+    demo = directory / "demo.mcap"
+    argv = ["demo", "record", "--scene", scene, "--teacher", "forceful"]
+    assert main([*argv, "--seed", "0", "--out", str(demo)]) == 0
+    out = directory / "policy.json"
+    assert main(["learn", "--demo", str(demo), "--out", str(out), *learn_args]) == 0
+    return out
+
+
 @pytest.fixture(scope="module")
 def policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     directory = tmp_path_factory.mktemp("ral")
-    demo = directory / "demo.mcap"
-    argv = ["demo", "record", "--scene", "latch_lock_1", "--teacher", "forceful"]
-    assert main([*argv, "--seed", "0", "--out", str(demo)]) == 0
-    out = directory / "policy.json"
     plot = directory / "segments.png"
-    assert main(["learn", "--demo", str(demo), "--out", str(out), "--plot", str(plot)]) == 0
+    out = record_and_learn(directory, "latch_lock_1", "--plot", str(plot))
     assert plot.read_bytes()[:8] == PNG
     return out
 
@@ -61,13 +68,7 @@ def test_run_rejects_a_broken_policy_file_before_starting(
 
 @pytest.fixture(scope="module")
 def cabinet_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    directory = tmp_path_factory.mktemp("cabinet")
-    demo = directory / "demo.mcap"
-    argv = ["demo", "record", "--scene", "cabinet_handle_drawer", "--teacher", "forceful"]
-    assert main([*argv, "--seed", "0", "--out", str(demo)]) == 0
-    out = directory / "policy.json"
-    assert main(["learn", "--demo", str(demo), "--out", str(out)]) == 0
-    return out
+    return record_and_learn(tmp_path_factory.mktemp("cabinet"), "cabinet_handle_drawer")
 
 
 def test_the_handle_drawer_demo_learns_the_paper_s_two_ecs(cabinet_policy: Path) -> None:
