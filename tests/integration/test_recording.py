@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
@@ -51,10 +52,14 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
         "camera/wrist/color",
     ):
         assert counts[f"{prefix}/{topic}"] > 0, topic
-    assert counts[f"{prefix}/state"] > 500  # 1 kHz for ~0.7 s
     states = list(read_messages(path, [f"{prefix}/state"]))
-    assert len(states) == counts[f"{prefix}/state"]
-    assert states[0].message.header.seq < states[-1].message.header.seq
+    assert len(states) == counts[f"{prefix}/state"] > 100
+    # Every state the daemon published while recording is there, one per 1 ms tick. (How
+    # many that is depends on how well the loop kept pace on a loaded machine.)
+    seqs = [m.message.header.seq for m in states]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    ticks_ms = np.diff([m.message.header.time_s for m in states]) * 1e3
+    assert np.allclose(ticks_ms, 1.0, atol=1e-6)
     modes = {m.message.mode for m in states}
     assert {"twist", "hold"} <= modes
     metadata = read_metadata(path)
