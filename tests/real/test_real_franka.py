@@ -5,6 +5,8 @@ franky_sim_server.py). Each test starts from the home pose."""
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from collections.abc import Iterator
 
@@ -317,16 +319,68 @@ def test_grasping_nothing_fails_and_grasping_within_tolerance_holds(gripper: Fra
     assert gripper.move(0.05, 0.1)
 
 
-def test_a_hand_command_past_its_timeout_is_stopped(gripper: FrankaGripper) -> None:
+def test_a_hand_command_past_its_timeout_is_stopped(disposable_franky_sim: FrankySim) -> None:
+    server = disposable_franky_sim.process.pid
+    with FrankaGripper(robot_ip=disposable_franky_sim.host, stop_grace_s=0.5) as gripper:
+        assert gripper.move(0.01, 0.1)
+        # A frozen server cannot finish the move, so the timeout always expires first. (A
+        # short timeout on a slow move is no such guarantee: franky-sim ends a move by its
+        # own settle rule, and under CI load it has ended one before 50 ms.) It thaws while
+        # the driver waits for its stop to be answered.
+        os.kill(server, signal.SIGSTOP)
+        thaw = threading.Timer(0.5, os.kill, (server, signal.SIGCONT))
+        thaw.start()
+        try:
+            with pytest.raises(DeviceTimeoutError, match=r"did not finish within 0\.2 s"):
+                gripper.move(0.08, 0.1, timeout_s=0.2)
+        finally:
+            thaw.join()
+            os.kill(server, signal.SIGCONT)
+        stopped = gripper.read_state()
+        assert not stopped.is_moving
+        time.sleep(0.3)
+        assert gripper.read_state().width_m == pytest.approx(stopped.width_m, abs=0.001)
+        assert stopped.width_m < 0.07  # stopped well short of the commanded 0.08 m
+        assert gripper.move(0.04, 0.1)  # usable again
+        assert gripper.read_state().width_m == pytest.approx(0.04, abs=0.002)
+
+
+def test_a_hand_command_leaves_the_other_threads_running(gripper: FrankaGripper) -> None:
+    # pylibfranka's Gripper held the GIL through a move: a 1 kHz loop beside it stalled 760 ms.
     assert gripper.move(0.01, 0.1)
-    with pytest.raises(DeviceTimeoutError, match="did not finish"):
-        # About 1 s of motion, and a timeout under 100 ms: franky-sim ends a move once the
-        # width has changed under 10 µm per step for 100 steps, and under load in CI it has
-        # ended this move that way early (with 200 ms, 1 fresh-clone run in 3 failed). No
-        # move ends sooner than those 100 steps, so this timeout always expires first.
-        gripper.move(0.08, 0.03, timeout_s=0.05)
-    assert not gripper.read_state().is_moving
-    assert gripper.move(0.04, 0.1)  # usable again
+    ticks = 0
+    done = threading.Event()
+
+    def tick() -> None:
+        nonlocal ticks
+        while not done.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    start = time.monotonic()
+    try:
+        assert gripper.move(0.08, 0.1)
+    finally:
+        took = time.monotonic() - start
+        done.set()
+        ticker.join()
+    assert took > 0.3  # 70 mm at 0.1 m/s
+    assert ticks > 0.2 * took / 0.001  # a fifth of the ticks the thread had time for
+
+
+def test_a_stop_from_another_thread_ends_a_running_command(gripper: FrankaGripper) -> None:
+    assert gripper.move(0.01, 0.1)
+    stopper = threading.Timer(0.2, gripper.stop)
+    stopper.start()
+    with pytest.raises(ControlError, match="hand_command_aborted"):
+        gripper.move(0.08, 0.02)  # 3.5 s at this speed
+    stopper.join()
+    state = gripper.read_state()
+    assert not state.is_moving
+    assert state.width_m < 0.05  # stopped where it was, long before the goal
+    assert gripper.move(0.04, 0.1)
 
 
 def test_bad_hand_commands_are_rejected(gripper: FrankaGripper) -> None:
