@@ -142,6 +142,8 @@ class TetherClient:
         self._transport = transport or TransportConfig()
         self.session = self._transport.open("client")
         self._state: Stream[RobotState] | None = None
+        # The last state published before the last sim reset or scene load asked here.
+        self._world_changed_after_seq = 0
         self._stop_publisher: zenoh.Publisher | None = None
         try:
             self._wait_for_daemon(connect_timeout_s)
@@ -204,10 +206,17 @@ class TetherClient:
         return Stream(self.session, self.keys.state, RobotState.decode, capacity)
 
     def state(self, timeout_s: float = 1.0) -> RobotState:
-        """A state published after this call (the client keeps one subscription open)."""
+        """A state published after this call, and after the last sim reset or scene load
+        asked by this client (the client keeps one subscription open). Raises TimeoutError."""
         if self._state is None:
             self._state = self.subscribe_state(capacity=16)
-        return self._state.fresh(timeout_s)
+        deadline = time.monotonic() + timeout_s
+        state = self._state.fresh(timeout_s)
+        # An older state can arrive after the reset's answer (they travel apart).
+        while state.seq <= self._world_changed_after_seq:
+            remaining = max(0.0, deadline - time.monotonic())
+            state = self._state.latest(remaining, newer_than_ns=state.received_ns)
+        return state
 
     def events(self, capacity: int = 1000) -> Stream[Event]:
         """A new stream of ``events`` (close it when done)."""
@@ -383,13 +392,21 @@ class TetherClient:
         return self.request("ft/bias", {"samples": samples}, 10.0)
 
     def sim_reset(self, seed: int | None = None) -> dict[str, Any]:
-        return self.request("sim/reset", {} if seed is None else {"seed": seed}, 10.0)
+        """Reset the scene; ``state()`` answers from the new world from now on."""
+        return self._world_changed(
+            self.request("sim/reset", {} if seed is None else {"seed": seed}, 10.0)
+        )
 
     def sim_load_scene(self, scene: str, seed: int | None = None) -> dict[str, Any]:
+        """Load a scene by name or spec file; ``state()`` answers from it from now on."""
         fields: dict[str, Any] = {"scene": scene}
         if seed is not None:
             fields["seed"] = seed
-        return self.request("sim/scene", fields, 90.0)
+        return self._world_changed(self.request("sim/scene", fields, 90.0))
+
+    def _world_changed(self, answer: dict[str, Any]) -> dict[str, Any]:
+        self._world_changed_after_seq = int(answer.get("state_seq", 0))
+        return answer
 
     def sim_scene(self) -> str:
         return str(self.request("sim/scene")["scene"])
@@ -413,7 +430,7 @@ class TetherClient:
             fields["topics"] = list(topics)
         if metadata:
             fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return self.request("sim/demonstrate", fields, 90.0)
+        return self._world_changed(self.request("sim/demonstrate", fields, 90.0))
 
     def sim_demonstrator(self) -> dict[str, Any]:
         """The simulated demonstrator: ``active``, ``done``, ``opened``, ``events``."""

@@ -717,9 +717,10 @@ class ControlLoop:
         """Joint damping (7,) [Nm s/rad] of teach mode (what a demonstrator feels)."""
         return TEACH_DAMPING.copy()
 
-    def after_world_change(self) -> None:
+    def after_world_change(self) -> int:
         """After a sim reset or scene change (loop thread): forget everything tied to the old
-        state, and hold at the new one from the next tick."""
+        state, and hold at the new one from the next tick. Returns the ``seq`` of the last
+        state published before the change: every later one shows the new world."""
         if self.runner.plan is not None:
             self._finish_skill(SkillStatus.ABORTED, "simulation reset")
         self.safety.reset()
@@ -731,3 +732,4 @@ class ControlLoop:
         self._skip_rest = True
         if self.mode is not Mode.STOPPED:
             self._set_mode(Mode.HOLD, "simulation reset", None)
+        return self._state_pub.last_seq

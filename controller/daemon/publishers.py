@@ -89,6 +89,11 @@ class StatePublisher:
         self._ticks = 0  # loop ticks since the last publication
         self._seq = 0
 
+    @property
+    def last_seq(self) -> int:
+        """The ``seq`` of the last state published (0 before the first)."""
+        return self._seq
+
     def maybe_publish(
         self,
         state: ArmState,

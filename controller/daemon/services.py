@@ -28,6 +28,7 @@ record/status
 ft/bias            [samples?]
 sim/reset          [seed?]                      (sim backends only)
 sim/scene          [scene?, seed?]              (sim backends only; no scene: the current)
+                   both answer ``state_seq``: the states after it show the new world
 sim/demonstrate    [style, seed?, path, topics?, metadata?]   reset, teach mode, record, demo
 sim/demonstrator   status of the simulated demonstrator (active, done, opened, events)
 sim/ground_truth                                (sim only; for experiments, never policies)
@@ -449,8 +450,8 @@ class Services:
 
         def reset(loop: ControlLoop) -> dict[str, Any]:
             sim.reset_simulation(seed)
-            loop.after_world_change()
-            return {"scene": sim.scene_name, "seed": seed}
+            state_seq = loop.after_world_change()
+            return {"scene": sim.scene_name, "seed": seed, "state_seq": state_seq}
 
         return dict(self.loop.call(reset, LOOP_TIMEOUT_S))
 
@@ -474,8 +475,8 @@ class Services:
             finally:
                 if loop.mode is not Mode.STOPPED:
                     arm.start_control(ControlMode.TORQUE)
-                loop.after_world_change()
-            return {"scene": sim.scene_name, "seed": seed}
+                state_seq = loop.after_world_change()
+            return {"scene": sim.scene_name, "seed": seed, "state_seq": state_seq}
 
         return dict(self.loop.call(load, SCENE_TIMEOUT_S))
 
@@ -494,7 +495,7 @@ class Services:
 
         def demonstrate(loop: ControlLoop) -> dict[str, Any]:
             sim.reset_simulation(seed)
-            loop.after_world_change()
+            state_seq = loop.after_world_change()
             loop.request_mode(Mode.TEACH)
             if sensor is not None:
                 sensor.bias(1)  # just reset: nothing touches the hand but the grasped knob
@@ -505,7 +506,13 @@ class Services:
             except ValueError as exc:
                 self.daemon.recordings.stop(str(path))
                 raise RequestError("style", str(exc)) from None
-            return {**answer, "style": style, "seed": seed, "scene": sim.scene_name}
+            return {
+                **answer,
+                "style": style,
+                "seed": seed,
+                "scene": sim.scene_name,
+                "state_seq": state_seq,
+            }
 
         return dict(self.loop.call(demonstrate, SCENE_TIMEOUT_S))
 

@@ -132,3 +132,18 @@ def test_info_and_the_sim_services_answer(robot: TetherClient) -> None:
     assert robot.state().time_s < before  # the sim clock started over
     stats = robot.stats()
     assert stats["ticks"] > 0 and stats["peak_rss_mb"] > 0
+
+
+def test_a_reset_names_the_last_state_of_the_old_world(robot: TetherClient) -> None:
+    time.sleep(0.2)  # let the sim clock run past where a reset puts it
+    with robot.subscribe_state() as states:
+        states.fresh()
+        answer = robot.sim_reset(seed=1)
+        after = robot.state()
+        time.sleep(0.05)  # the old world's last states may still be on their way
+        seen = states.drain()
+    assert after.seq > answer["state_seq"] > 0
+    old = [s.time_s for s in seen if s.seq <= answer["state_seq"]]
+    new = [s.time_s for s in seen if s.seq > answer["state_seq"]]
+    assert old and new
+    assert min(old) > max(new)  # the sim clock started over exactly after state_seq
