@@ -83,12 +83,17 @@ class HandLink:
 
     Args:
         host: The robot's FCI address (the hand is reached through the arm's controller).
+        port: Its TCP command port.
         connect_timeout_s: How long connecting and the Connect handshake may take [s].
         state_timeout_s: How long ``read_state`` waits for a state datagram [s].
     """
 
     def __init__(
-        self, host: str, connect_timeout_s: float = 5.0, state_timeout_s: float = 1.0
+        self,
+        host: str,
+        port: int = COMMAND_PORT,
+        connect_timeout_s: float = 5.0,
+        state_timeout_s: float = 1.0,
     ) -> None:
         self.host = host
         self._state_timeout = state_timeout_s
@@ -105,11 +110,11 @@ class HandLink:
         self._udp.bind(("", 0))
         self._udp.setblocking(False)
         try:
-            self._tcp = socket.create_connection((host, COMMAND_PORT), timeout=connect_timeout_s)
+            self._tcp = socket.create_connection((host, port), timeout=connect_timeout_s)
         except OSError as exc:
             self._udp.close()
             raise DeviceConnectionError(
-                f"cannot reach the Franka Hand at {host}:{COMMAND_PORT}: {exc}"
+                f"cannot reach the Franka Hand at {host}:{port}: {exc}"
             ) from None
         self._tcp.settimeout(None)  # waits go through select(), so sends never time out
         self._tcp.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)

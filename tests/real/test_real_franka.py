@@ -383,6 +383,21 @@ def test_a_stop_from_another_thread_ends_a_running_command(gripper: FrankaGrippe
     assert gripper.move(0.04, 0.1)
 
 
+def test_the_hand_server_disconnecting_is_a_connection_error(
+    disposable_franky_sim: FrankySim,
+) -> None:
+    gripper = FrankaGripper(robot_ip=disposable_franky_sim.host).connect()
+    assert gripper.move(0.04, 0.1)
+    disposable_franky_sim.kill()
+    with pytest.raises(DeviceConnectionError, match="Franka Hand"):
+        gripper.move(0.08, 0.1)
+    with pytest.raises(DeviceConnectionError, match="was lost"):
+        gripper.read_state()
+    gripper.close()  # never raises
+    with pytest.raises(DeviceConnectionError, match="cannot reach the Franka Hand"):
+        gripper.connect()
+
+
 def test_bad_hand_commands_are_rejected(gripper: FrankaGripper) -> None:
     with pytest.raises(InvalidCommandError) as info:
         gripper.move(0.2, 0.1)
