@@ -267,13 +267,18 @@ class HandLink:
             if self.lost is None:
                 self.lost = why
             self._answers.notify_all()
-        return DeviceConnectionError(f"the Franka Hand at {self.host}: {why}")
+            return DeviceConnectionError(f"the Franka Hand at {self.host}: {self.lost}")
 
     def close(self) -> None:
         with self._answers:
             if self.lost is None:
                 self.lost = "closed"
             self._answers.notify_all()
-        for sock in (getattr(self, "_tcp", None), self._udp):
-            if sock is not None:
-                sock.close()
+        tcp = getattr(self, "_tcp", None)  # absent when connecting failed
+        if tcp is not None:
+            try:
+                tcp.shutdown(socket.SHUT_RDWR)  # wakes a thread waiting in select()
+            except OSError:
+                pass  # not connected any more
+            tcp.close()
+        self._udp.close()

@@ -144,3 +144,21 @@ def test_state_is_a_fresh_datagram_and_a_silent_hand_times_out(
     scripted.join()  # the hand has gone quiet
     with pytest.raises(DeviceConnectionError, match="UDP receive: Timeout"):
         link.read_state()
+
+
+def never_answers(sock: socket.socket, udp_port: int) -> None:
+    receive(sock)
+    sock.recv(1)  # until the client closes
+
+
+@pytest.mark.parametrize("hand", [never_answers], indirect=True)
+def test_closing_the_link_ends_a_wait_for_an_answer(hand: tuple[ScriptedHand, HandLink]) -> None:
+    _, link = hand
+    command_id = link.send(Command.MOVE, MOVE.pack(0.04, 0.1))
+    closer = threading.Timer(0.2, link.close)
+    closer.start()
+    started = time.monotonic()
+    with pytest.raises(DeviceConnectionError, match="closed"):
+        link.reply(command_id, 30.0)
+    assert time.monotonic() - started < 10.0  # woken by close, long before its timeout
+    closer.join()
