@@ -216,6 +216,7 @@ class TetherClient:
         while state.seq <= self._world_changed_after_seq:
             remaining = max(0.0, deadline - time.monotonic())
             state = self._state.latest(remaining, newer_than_ns=state.received_ns)
+        self._world_changed_after_seq = 0  # the new world is seen (a restarted daemon counts anew)
         return state
 
     def events(self, capacity: int = 1000) -> Stream[Event]:
