@@ -72,12 +72,10 @@ class GripperService:
                 return
             command, done = job
             try:
-                ok = self._run(command)
-                done(ok, self.state_dict(), "")
-            except DriverError as exc:
-                done(False, self.state_dict(), f"{type(exc).__name__}: {exc}")
+                ok, error = self._run(command), ""
             except Exception as exc:  # the worker must survive whatever a backend raises
-                done(False, {}, f"{type(exc).__name__}: {exc}")
+                ok, error = False, f"{type(exc).__name__}: {exc}"
+            done(ok, self._state_or_nothing(), error)
 
     def _run(self, c: GripperCommand) -> bool:
         g = self.gripper
@@ -95,6 +93,14 @@ class GripperService:
                 c.timeout_s,
             )
         raise ValueError(f"unknown gripper action {c.action!r}")
+
+    def _state_or_nothing(self) -> dict[str, Any]:
+        """The state to report with a command's outcome, or {} when it cannot be read (the
+        outcome still goes out: a waiting request must never be left hanging)."""
+        try:
+            return self.state_dict()
+        except Exception:  # whatever the reason, the command's own outcome says what matters
+            return {}
 
     def state_dict(self) -> dict[str, Any]:
         s = self.gripper.read_state()

@@ -26,7 +26,7 @@ import threading
 import time
 from dataclasses import dataclass
 
-from drivers.errors import DeviceConnectionError
+from drivers.errors import DeviceConnectionError, DeviceTimeoutError
 
 VERSION = 3
 COMMAND_PORT = 1338
@@ -234,7 +234,7 @@ class HandLink:
     def read_state(self) -> HandState:
         """The first state the hand sends after this call. (What is queued may be old: once
         the socket's buffer is full, the kernel drops the newest datagrams.) Raises
-        DeviceConnectionError when none comes within ``state_timeout_s``."""
+        DeviceTimeoutError when none comes within ``state_timeout_s``."""
         with self._state_lock:
             self._drain()
             deadline = time.monotonic() + self._state_timeout
@@ -247,7 +247,11 @@ class HandLink:
                 if fresh is not None:
                     message_id, width, max_width, grasped, temperature = fresh
                     return HandState(message_id * 1e-3, width, max_width, grasped, temperature)
-            raise self._lose(f"UDP receive: Timeout (no state for {self._state_timeout} s)")
+            # Transient: the commands' TCP link, not the state stream, says whether the hand
+            # is there (a busy host can hold a datagram up), so the link is not lost.
+            raise DeviceTimeoutError(
+                f"the Franka Hand at {self.host} sent no state for {self._state_timeout} s"
+            )
 
     def _drain(self) -> tuple[int, float, float, bool, int] | None:
         newest = None

@@ -11,7 +11,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from drivers.errors import DeviceConnectionError
+from drivers.errors import DeviceConnectionError, DeviceTimeoutError
 from drivers.franka.hand_link import MOVE, VERSION, Command, HandLink, Status
 
 HEADER = struct.Struct("<HII")
@@ -142,8 +142,9 @@ def test_state_is_a_fresh_datagram_and_a_silent_hand_times_out(
     assert second.temperature_c == 25
     assert second.is_grasped == (round(second.time_s * 1000) % 2 == 0)
     scripted.join()  # the hand has gone quiet
-    with pytest.raises(DeviceConnectionError, match="UDP receive: Timeout"):
+    with pytest.raises(DeviceTimeoutError, match=r"sent no state for 0\.5 s"):
         link.read_state()
+    assert link.lost is None  # a quiet state stream alone does not lose the link
 
 
 def never_answers(sock: socket.socket, udp_port: int) -> None:
