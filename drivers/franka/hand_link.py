@@ -163,7 +163,7 @@ class HandLink:
                     del self._awaited[command_id]
                     return answer
                 if command_id <= self._stopped_through:
-                    del self._awaited[command_id]
+                    self._awaited.pop(command_id, None)  # absent once forgotten
                     return _STATUS.pack(Status.ABORTED)
                 if self.lost is not None:
                     raise DeviceConnectionError(f"the Franka Hand link is lost ({self.lost})")

@@ -108,7 +108,7 @@ def silent_then_hang_up(sock: socket.socket, udp_port: int) -> None:
 
 
 @pytest.mark.parametrize("hand", [silent_then_hang_up], indirect=True)
-def test_an_unanswered_command_times_out_and_a_hang_up_loses_the_link(
+def test_a_hang_up_with_a_command_unanswered_loses_the_link(
     hand: tuple[ScriptedHand, HandLink],
 ) -> None:
     scripted, link = hand
