@@ -12,6 +12,7 @@
             for _ in range(100):
                 stream.send([0.02, 0, 0, 0, 0, 0]); time.sleep(0.01)
         robot.start_recording("demo.mcap"); ...; robot.stop_recording()
+        robot.fetch_recording("demo.mcap", "out/demo.mcap")   # from the daemon's folder
 
 Everything goes over zenoh (``controller.transport``: a peer on loopback by default). A
 client never sits in the 1 kHz loop: it streams targets with deadlines or uploads skills.
@@ -29,6 +30,7 @@ import socket
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import TracebackType
 from typing import Any, Self
 
@@ -36,6 +38,7 @@ import zenoh
 
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.keys import Keys
+from controller.protocol.wire import WireError, encoding_of, parse
 from controller.streams import Event, RobotState, Stream, TwistStreamer
 from controller.transport import TransportConfig
 
@@ -54,6 +57,8 @@ __all__ = [
 
 #: How long a request waits for its reply by default [s].
 REQUEST_TIMEOUT_S = 5.0
+#: Round trips to ``srv/time`` for the clock offset (the one with the shortest wins).
+CLOCK_PROBES = 5
 
 
 class ClientError(Exception):
@@ -145,6 +150,7 @@ class TetherClient:
         # The last state published before the last sim reset or scene load asked here.
         self._world_changed_after_seq = 0
         self._stop_publisher: zenoh.Publisher | None = None
+        self._clock_offset_ns: int | None = None
         try:
             self._wait_for_daemon(connect_timeout_s)
             self._token: zenoh.LivelinessToken | None = self.session.liveliness().declare_token(
@@ -178,32 +184,79 @@ class TetherClient:
     ) -> dict[str, Any]:
         """Call ``srv/<service>`` with ``fields``; returns the answer's fields. Raises
         RequestRejectedError or DaemonNotFoundError."""
+        return self._call(service, fields, timeout_s)[0]
+
+    def _call(
+        self, service: str, fields: Mapping[str, Any] | None, timeout_s: float
+    ) -> tuple[dict[str, Any], bytes]:
+        """(the answer's fields, its binary data)."""
         payload = pb.Request(client=self.name, payload_json=json.dumps(dict(fields or {})))
-        return self.request_raw(service, payload.SerializeToString(), timeout_s)
+        answer = self._query(service, payload.SerializeToString(), timeout_s)
+        fields_out = dict(json.loads(answer.payload_json)) if answer.payload_json else {}
+        return fields_out, answer.data
 
     def request_raw(
-        self, service: str, payload: bytes, timeout_s: float = REQUEST_TIMEOUT_S
+        self,
+        service: str,
+        payload: bytes,
+        timeout_s: float = REQUEST_TIMEOUT_S,
+        encoding: zenoh.Encoding | None = None,
     ) -> dict[str, Any]:
-        """Call ``srv/<service>`` with an arbitrary payload (tests send malformed ones)."""
+        """Call ``srv/<service>`` with an arbitrary payload and encoding (default: a
+        Request's), as an outside client might (tests send malformed ones)."""
+        answer = self._query(service, payload, timeout_s, encoding)
+        return dict(json.loads(answer.payload_json)) if answer.payload_json else {}
+
+    def _query(
+        self,
+        service: str,
+        payload: bytes,
+        timeout_s: float,
+        encoding: zenoh.Encoding | None = None,
+    ) -> pb.Reply:
         key = self.keys.srv(service)
-        replies = self.session.get(key, payload=payload, timeout=timeout_s)
+        replies = self.session.get(
+            key,
+            payload=payload,
+            encoding=encoding_of(pb.Request) if encoding is None else encoding,
+            timeout=timeout_s,
+        )
         for reply in replies:
-            if reply.ok is None:
-                raise ClientError(
-                    f"{key}: {reply.err.payload.to_string() if reply.err else 'error'}"
-                )
-            answer = pb.Reply.FromString(reply.ok.payload.to_bytes())
+            sample = reply.ok if reply.ok is not None else reply.err
+            if sample is None:
+                raise ClientError(f"{key}: an empty reply")
+            try:
+                answer = parse(pb.Reply, sample.payload.to_bytes(), sample.encoding)
+            except WireError as exc:
+                raise ClientError(f"{key}: the reply is not a tether Reply ({exc})") from None
             if not answer.ok:
                 raise RequestRejectedError(service, answer.error, answer.error_field)
-            return dict(json.loads(answer.payload_json)) if answer.payload_json else {}
+            return answer
         raise DaemonNotFoundError(
             f"no reply from {key} within {timeout_s:g} s: is the daemon running?"
         )
 
+    def clock_offset_ns(self) -> int:
+        """The daemon's wall clock minus this host's [ns], from the ``srv/time`` round trip
+        that took least time (Cristian's method: the error is under half of it). Measured
+        once per client."""
+        if self._clock_offset_ns is None:
+            best: tuple[int, int] | None = None
+            for _ in range(CLOCK_PROBES):
+                sent = time.time_ns()
+                daemon_ns = int(self.request("time")["wall_ns"])
+                received = time.time_ns()
+                round_trip = received - sent
+                if best is None or round_trip < best[0]:
+                    best = (round_trip, daemon_ns - (sent + received) // 2)
+            assert best is not None
+            self._clock_offset_ns = best[1]
+        return self._clock_offset_ns
+
     # -- state and events -----------------------------------------------------------------------
     def subscribe_state(self, capacity: int = 2000) -> Stream[RobotState]:
         """A new stream of ``state`` (close it when done)."""
-        return Stream(self.session, self.keys.state, RobotState.decode, capacity)
+        return Stream(self.session, self.keys.state, RobotState.decode, capacity, pb.ArmState)
 
     def state(self, timeout_s: float = 1.0) -> RobotState:
         """A state published after this call, and after the last sim reset or scene load
@@ -221,7 +274,7 @@ class TetherClient:
 
     def events(self, capacity: int = 1000) -> Stream[Event]:
         """A new stream of ``events`` (close it when done)."""
-        return Stream(self.session, self.keys.events, Event.decode, capacity)
+        return Stream(self.session, self.keys.events, Event.decode, capacity, pb.Event)
 
     def info(self) -> dict[str, Any]:
         return self.request("info")
@@ -239,7 +292,10 @@ class TetherClient:
         """End any motion at once and hold (``cmd/stop``; also works on a congested link)."""
         if self._stop_publisher is None:
             self._stop_publisher = self.session.declare_publisher(
-                self.keys.cmd_stop, priority=zenoh.Priority.REAL_TIME, express=True
+                self.keys.cmd_stop,
+                encoding=encoding_of(pb.StopCommand),
+                priority=zenoh.Priority.REAL_TIME,
+                express=True,
             )
         self._stop_publisher.put(pb.StopCommand(reason=reason).SerializeToString())
 
@@ -248,8 +304,11 @@ class TetherClient:
         return str(self.request("stop", {"reason": reason})["mode"])
 
     def twist_streamer(self, deadline_ms: float = 100.0, wait_s: float = 2.0) -> TwistStreamer:
-        """A streamer for ``cmd/twist``, ready once the daemon's subscriber is matched."""
-        streamer = TwistStreamer(self.session, self.keys.cmd_twist, deadline_ms)
+        """A streamer for ``cmd/twist``, ready once the daemon's subscriber is matched. Its
+        twists are stamped in the daemon's clock (``clock_offset_ns``)."""
+        streamer = TwistStreamer(
+            self.session, self.keys.cmd_twist, self.name, deadline_ms, self.clock_offset_ns()
+        )
         if not streamer.wait_matched(wait_s):
             streamer.close()
             raise DaemonNotFoundError(f"nobody subscribes to {self.keys.cmd_twist}")
@@ -358,34 +417,53 @@ class TetherClient:
     # -- recording ------------------------------------------------------------------------------
     def start_recording(
         self,
-        path: str,
+        name: str,
         topics: Sequence[str] | None = None,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         overwrite: bool = False,
     ) -> str:
-        """Record ``topics`` (relative names, e.g. ``state``; default: all but images) to an
-        MCAP file written by the daemon (relative paths: its --record-dir). Returns the path."""
-        fields: dict[str, Any] = {"path": path, "overwrite": overwrite}
+        """Record ``topics`` (relative names, e.g. ``state``; default: all but images) to the
+        MCAP file ``name`` (e.g. ``run.mcap``) in the daemon's recordings folder, written by
+        the daemon. Returns the name; ``fetch_recording`` copies the file here."""
+        fields: dict[str, Any] = {"name": name, "overwrite": overwrite}
         if topics is not None:
             fields["topics"] = list(topics)
         if metadata:
             fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return str(self.request("record/start", fields)["path"])
+        return str(self.request("record/start", fields)["name"])
 
     def stop_recording(
         self,
-        path: str | None = None,
+        name: str | None = None,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         at_time_s: float | None = None,
     ) -> dict[str, Any]:
         """Finish a recording, adding ``metadata`` records (what is known only at the end),
         at once or at device time ``at_time_s``; returns its path, message counts, drops."""
-        fields: dict[str, Any] = {} if path is None else {"path": path}
+        fields: dict[str, Any] = {} if name is None else {"name": name}
         if at_time_s is not None:
             fields["at_time_s"] = at_time_s
         if metadata:
             fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return self.request("record/stop", fields, 150.0)
+        return self.request("record/stop", fields, 60.0)
+
+    def fetch_recording(self, name: str, out: str | os.PathLike[str]) -> Path:
+        """Copy the finished recording ``name`` from the daemon to ``out`` (written whole or
+        not at all); returns ``out``. Works whether the daemon runs here or on another host."""
+        target = Path(out)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(target.name + ".part")
+        offset, size = 0, None
+        with partial.open("wb") as f:
+            while size is None or offset < size:
+                answer, data = self._call("record/fetch", {"name": name, "offset": offset}, 30.0)
+                size = int(answer["size"])
+                if not data and offset < size:
+                    raise ClientError(f"record/fetch {name}: no data at {offset} of {size} bytes")
+                f.write(data)
+                offset += len(data)
+        partial.replace(target)
+        return target
 
     # -- sensors and simulation -----------------------------------------------------------------
     def bias_ft(self, samples: int = 100) -> dict[str, Any]:
@@ -415,16 +493,17 @@ class TetherClient:
     def sim_demonstrate(
         self,
         style: str,
-        path: str,
+        name: str,
         seed: int | None = None,
         topics: Sequence[str] | None = None,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         overwrite: bool = False,
     ) -> dict[str, Any]:
-        """Reset the scene, switch to teach mode, start recording ``topics`` to ``path`` (on
-        the daemon's host) and let the simulated person (``expert`` or ``forceful``) open
-        the mechanism. Poll ``sim_demonstrator`` until it is done, then stop the recording."""
-        fields: dict[str, Any] = {"style": style, "path": path, "overwrite": overwrite}
+        """Reset the scene, switch to teach mode, start recording ``topics`` to ``name`` (in
+        the daemon's recordings folder) and let the simulated person (``expert`` or
+        ``forceful``) open the mechanism. Poll ``sim_demonstrator`` until it is done, then
+        stop the recording (and ``fetch_recording`` it)."""
+        fields: dict[str, Any] = {"style": style, "name": name, "overwrite": overwrite}
         if seed is not None:
             fields["seed"] = seed
         if topics is not None:

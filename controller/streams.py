@@ -17,10 +17,12 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 import zenoh
+from google.protobuf.message import Message
 from numpy.typing import NDArray
 
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import array3, pose_from_msg
+from controller.protocol.wire import encoding_of
 
 T = TypeVar("T")
 
@@ -127,6 +129,8 @@ class Stream(Generic[T]):
         key: The key expression.
         decode: bytes, arrival ns -> record.
         capacity: Messages buffered (the newest).
+        message: The type the key carries: samples with another encoding are dropped and
+            counted in ``rejected`` (``controller.protocol.wire``).
     """
 
     def __init__(
@@ -135,9 +139,12 @@ class Stream(Generic[T]):
         key: str,
         decode: Callable[[bytes, int], T],
         capacity: int = 1000,
+        message: type[Message] | None = None,
     ) -> None:
         self.key = key
         self._decode = decode
+        self._encoding = None if message is None else encoding_of(message)
+        self.rejected = 0
         self._buffer: deque[tuple[bytes, int]] = deque(maxlen=capacity)
         self._newest: tuple[bytes, int] | None = None
         self._arrived = threading.Condition()
@@ -156,6 +163,9 @@ class Stream(Generic[T]):
                 sample = self._handler.recv()
             except zenoh.ZError:
                 return  # undeclared
+            if self._encoding is not None and sample.encoding != self._encoding:
+                self.rejected += 1
+                continue
             item = (sample.payload.to_bytes(), time.time_ns())
             with self._arrived:
                 self._buffer.append(item)
@@ -232,15 +242,34 @@ class TwistStreamer:
     """Streams ``cmd/twist`` targets with a sequence number, a deadline and a send stamp.
 
     The daemon follows each twist until the next one, and holds the robot if none arrives
-    within the deadline, so a client that stops sending (or dies) leaves the robot holding.
+    within the deadline of its stamp, so a client that stops sending (or dies) leaves the
+    robot holding, and a twist held up on the way is never applied late.
+
+    Args:
+        session: An open zenoh session.
+        key: ``cmd/twist`` of the robot.
+        client: Who streams (the daemon refuses other clients while this stream is live).
+        deadline_ms: How long each twist stays good after its stamp [ms].
+        clock_offset_ns: The daemon's wall clock minus this host's [ns]: stamps are in the
+            daemon's clock (``TetherClient.clock_offset_ns``).
     """
 
-    def __init__(self, session: zenoh.Session, key: str, deadline_ms: float = 100.0) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        key: str,
+        client: str,
+        deadline_ms: float = 100.0,
+        clock_offset_ns: int = 0,
+    ) -> None:
         if not 0.0 < deadline_ms <= 1000.0:
             raise ValueError(f"deadline_ms: {deadline_ms} outside (0, 1000]")
         self.deadline_ms = deadline_ms
+        self.client = client
+        self.clock_offset_ns = clock_offset_ns
         self._publisher = session.declare_publisher(
             key,
+            encoding=encoding_of(pb.TwistCommand),
             congestion_control=zenoh.CongestionControl.DROP,
             priority=zenoh.Priority.REAL_TIME,
             express=True,
@@ -268,8 +297,9 @@ class TwistStreamer:
                 seq=self.seq,
                 twist=values.tolist(),
                 deadline_ms=self.deadline_ms if deadline_ms is None else deadline_ms,
+                client=self.client,
             )
-            msg.stamp.FromNanoseconds(time.time_ns())
+            msg.stamp.FromNanoseconds(time.time_ns() + self.clock_offset_ns)
             self._publisher.put(msg.SerializeToString())
             return self.seq
 

@@ -1,10 +1,15 @@
 """Zenoh sessions for the daemon and its clients.
 
 By default both are zenoh peers on loopback with multicast scouting and gossip off: the daemon
-listens on ``DEFAULT_ENDPOINT`` and clients connect to it, so nothing leaves the machine and
-nothing on the LAN is discovered by accident. To reach another host (the daemon on the robot
-PC, vision elsewhere), pass a zenoh JSON5 config file, or listen/connect endpoints (e.g.
-``tcp/192.168.1.10:7447``, or ``tls/...`` once TLS is configured in the file).
+listens on ``DEFAULT_ENDPOINT`` and clients connect to it without listening at all, so nothing
+leaves the machine and nothing on the LAN is discovered by accident. To reach another host (the
+daemon on the robot PC, vision elsewhere), pass a zenoh JSON5 config file, or listen/connect
+endpoints (e.g. ``tcp/192.168.1.10:7447``, or ``tls/...`` once TLS is configured in the file).
+
+A config file changes what it names and nothing else: where it is silent about the mode,
+scouting or endpoints, these safe defaults hold, not zenoh's own (multicast scouting on,
+listening on every interface). ``listen``, ``connect`` and ``multicast_scouting``, when given,
+override the file.
 
 ``TETHER_ZENOH_ENDPOINT`` moves the default endpoint for both sides (tests use it to run a
 daemon of their own beside a user's).
@@ -14,10 +19,12 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import json5
 import zenoh
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -33,17 +40,20 @@ class TransportConfig:
     """How a process joins the zenoh network.
 
     Attributes:
-        config_file: A zenoh JSON5 config; when given, its own endpoints and scouting apply
-            unless ``listen``/``connect`` override them.
-        listen: Endpoints to listen on (the daemon listens on the default endpoint if empty).
-        connect: Endpoints to connect to (a client connects to the default endpoint if empty).
-        multicast_scouting: Discover peers on the LAN by UDP multicast (off by default).
+        config_file: A zenoh JSON5 config; what it sets applies unless the fields below
+            override it, and the safe defaults hold where it is silent.
+        listen: Endpoints to listen on (default: the daemon listens on the default
+            endpoint, a client on none).
+        connect: Endpoints to connect to (default: a client connects to the default
+            endpoint, the daemon to none).
+        multicast_scouting: Discover peers on the LAN by UDP multicast (None: as the file
+            says, else off).
     """
 
     config_file: Path | None = None
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
-    multicast_scouting: bool = False
+    multicast_scouting: bool | None = None
 
     @classmethod
     def from_args(
@@ -51,31 +61,42 @@ class TransportConfig:
         config_file: str | Path | None = None,
         listen: Sequence[str] | None = None,
         connect: Sequence[str] | None = None,
-        multicast_scouting: bool = False,
+        multicast_scouting: bool | None = None,
     ) -> TransportConfig:
         path = None if config_file is None else Path(config_file)
-        if path is not None and not path.is_file():
-            raise ValueError(f"--zenoh-config: {path} is not a file")
+        if path is not None:
+            _read_config_file(path)  # a missing or broken file is named now, not at open
         return cls(path, tuple(listen or ()), tuple(connect or ()), multicast_scouting)
 
     def zenoh_config(self, role: str) -> zenoh.Config:
         """The zenoh config for ``role`` ``"daemon"`` (listens) or ``"client"`` (connects)."""
         if role not in {"daemon", "client"}:
             raise ValueError(f"role: {role!r} is not 'daemon' or 'client'")
+        explicit: Mapping[str, Any] = {}
         if self.config_file is not None:
+            explicit = _read_config_file(self.config_file)
             config = zenoh.Config.from_file(str(self.config_file))
-            listen, connect = list(self.listen), list(self.connect)
         else:
             config = zenoh.Config()
-            config.insert_json5("mode", '"peer"')
-            config.insert_json5("scouting/multicast/enabled", _bool(self.multicast_scouting))
-            config.insert_json5("scouting/gossip/enabled", "false")
-            listen = list(self.listen) or ([default_endpoint()] if role == "daemon" else [])
-            connect = list(self.connect) or ([default_endpoint()] if role == "client" else [])
-        if listen:
-            config.insert_json5("listen/endpoints", json.dumps(listen))
-        if connect:
-            config.insert_json5("connect/endpoints", json.dumps(connect))
+        defaults = {
+            "mode": "peer",
+            "scouting/multicast/enabled": False,
+            "scouting/gossip/enabled": False,
+            "listen/endpoints": [default_endpoint()] if role == "daemon" else [],
+            "connect/endpoints": [default_endpoint()] if role == "client" else [],
+        }
+        for key, value in defaults.items():
+            if not _sets(explicit, key):
+                config.insert_json5(key, json.dumps(value))
+        overrides: dict[str, object] = {}
+        if self.multicast_scouting is not None:
+            overrides["scouting/multicast/enabled"] = self.multicast_scouting
+        if self.listen:
+            overrides["listen/endpoints"] = list(self.listen)
+        if self.connect:
+            overrides["connect/endpoints"] = list(self.connect)
+        for key, value in overrides.items():
+            config.insert_json5(key, json.dumps(value))
         return config
 
     def where(self, role: str) -> str:
@@ -97,14 +118,35 @@ class TransportConfig:
                 f"zenoh could not open a {role} session ({self.where(role)}): {exc}"
             ) from None
 
-    def describe(self) -> dict[str, object]:
+    def describe(self, role: str = "daemon") -> dict[str, object]:
+        """The settings ``role`` opens with: the file, the endpoints, multicast scouting."""
+        config = self.zenoh_config(role)
         return {
             "config_file": None if self.config_file is None else str(self.config_file),
-            "listen": list(self.listen),
-            "connect": list(self.connect) or [default_endpoint()],
-            "multicast_scouting": self.multicast_scouting,
+            "listen": json.loads(config.get_json("listen/endpoints")),
+            "connect": json.loads(config.get_json("connect/endpoints")),
+            "multicast_scouting": json.loads(config.get_json("scouting/multicast/enabled")),
         }
 
 
-def _bool(value: bool) -> str:
-    return "true" if value else "false"
+def _read_config_file(path: Path) -> Mapping[str, Any]:
+    """The settings a zenoh JSON5 file makes; raises ValueError naming the file."""
+    try:
+        doc = json5.loads(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"--zenoh-config: cannot read {path}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"--zenoh-config: {path} is not JSON5: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"--zenoh-config: {path} holds no object of settings")
+    return doc
+
+
+def _sets(doc: Mapping[str, Any], key: str) -> bool:
+    """Whether ``doc`` sets ``key`` (``a/b/c``, zenoh's path into nested objects)."""
+    node: Any = doc
+    for part in key.split("/"):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True

@@ -69,7 +69,8 @@ class Demonstration:
 
 
 def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
-    """Read a demonstration MCAP. Raises ValueError if it has no state samples."""
+    """Read a demonstration MCAP. Raises ValueError if it has no state samples, and
+    RecordingError (a ValueError naming the file) if it is cut off or not MCAP at all."""
     path = Path(path)
     keys = Keys(robot)
     color = keys.camera("wrist", "color")

@@ -1,9 +1,13 @@
 """Offscreen RGB-D rendering of the wrist camera, in a worker process.
 
 Rendering shares the GIL with the 1 kHz loop if it runs in a thread, and wrecks the loop's
-timing (see ENVIRONMENT.md), so the camera renders in its own process: the physics side
+timing (docs/architecture.md, Processes), so the camera renders in its own process: the physics side
 posts the generalised positions of a capture, the worker renders colour and z-depth into
 shared memory, adds D435i-like noise, and signals completion.
+
+The worker exits when its parent does, however the parent ends: a SIGKILLed daemon would
+otherwise leave it waiting for requests forever, and with it multiprocessing's resource
+tracker (which exits, unlinking the shared memory, once no process holds its pipe).
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ D435_MIN_Z_M = 0.105
 D435_MAX_Z_M = 10.0
 COLOR_NOISE_STD = 2.0  # [intensity levels]
 STARTUP_TIMEOUT_S = 60.0
+#: How often an idle worker checks that its parent still lives [s].
+PARENT_CHECK_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -120,6 +126,7 @@ class RenderWorker:
                 self._done,
                 self._stop,
                 ready,
+                os.getpid(),
             ),
             name=f"tether-render-{config.camera}",
             daemon=True,
@@ -182,6 +189,7 @@ def _worker_main(
     done: Event,
     stop: Event,
     ready: Event,
+    parent_pid: int,
 ) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     h, w = config.height, config.width
@@ -198,9 +206,15 @@ def _worker_main(
     ready.set()
     try:
         while True:
-            request.wait()
+            # Polled rather than prctl(PR_SET_PDEATHSIG): that fires when the forking *thread*
+            # ends, and the worker is started by the camera thread, or by the loop thread on
+            # a scene reload. An orphan is re-parented, so its parent id changes.
+            if not request.wait(PARENT_CHECK_S):
+                if os.getppid() != parent_pid:
+                    break
+                continue
             request.clear()
-            if stop.is_set():
+            if stop.is_set() or os.getppid() != parent_pid:
                 break
             qpos = state[1 : 1 + nq]
             mocap_pos = state[1 + nq : 1 + nq + 3 * nm].reshape(nm, 3)

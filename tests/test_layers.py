@@ -1,4 +1,4 @@
-"""The layering of DESIGN.md: policies never see the simulator; drivers use nothing of ours."""
+"""The layering of docs/architecture.md: policies never see the simulator; drivers use nothing of ours."""
 
 from __future__ import annotations
 

@@ -1,33 +1,38 @@
 """Decoding and checking the streamed commands (``cmd/twist``, ``cmd/stop``).
 
 Everything a client sends is checked before anything of it is applied: a payload that is not
-the message, a wrong length, a NaN, a speed above the daemon's limit or a deadline out of
-range raises CommandError naming the field, and the loop publishes a REJECTED event instead.
+the message (its encoding, its bytes, a field unknown to this protocol), a missing client name
+or stamp, a wrong length, a NaN, a speed above the daemon's limit or a deadline out of range
+raises CommandError naming the field, and the loop publishes a REJECTED event instead. The
+checks never raise anything else, whatever the values: a command can never count as an
+internal error of the loop.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
-from google.protobuf.message import DecodeError
+import zenoh
 from numpy.typing import NDArray
 
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import WireError, parse
+
+M = TypeVar("M", pb.TwistCommand, pb.StopCommand)
 
 #: Deadline used when a command leaves it 0 [s], and the longest a client may ask for [s].
 DEFAULT_DEADLINE_S = 0.100
 MAX_DEADLINE_S = 1.0
+#: What a client may call itself (the same rule as the client library's names).
+CLIENT_NAME = re.compile(r"[A-Za-z0-9_-]{1,96}")
 
 
-class CommandError(ValueError):
+class CommandError(WireError):
     """A command was rejected; ``field`` names the offending part."""
-
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,37 +40,52 @@ class TwistTarget:
     """A checked twist command.
 
     Attributes:
-        seq: The client's sequence number.
+        client: Who streams it.
+        seq: The client's sequence number (>= 1).
         twist: (6,) [m/s, rad/s] in the base frame.
-        deadline_s: How long it stays good after arrival [s].
-        stamp_ns: Client wall clock at sending [ns] (0 if unset), for latency statistics.
+        deadline_s: How long it stays good after its stamp [s].
+        stamp_ns: Time of sending on the daemon's wall clock [ns].
     """
 
+    client: str
     seq: int
     twist: NDArray[np.float64]
     deadline_s: float
     stamp_ns: int
 
 
+def _message(cls: type[M], payload: bytes, encoding: zenoh.Encoding | None) -> M:
+    try:
+        return parse(cls, payload, encoding)
+    except WireError as exc:
+        raise CommandError(exc.field, exc.reason) from None
+
+
 def decode_twist(
     payload: bytes,
+    encoding: zenoh.Encoding | None,
     max_linear_m_per_s: float,
     max_angular_rad_per_s: float,
     default_deadline_s: float = DEFAULT_DEADLINE_S,
 ) -> TwistTarget:
     """Decode and check a ``TwistCommand``; raises CommandError."""
-    try:
-        msg = pb.TwistCommand.FromString(payload)
-    except (DecodeError, RuntimeError, ValueError) as exc:
-        raise CommandError("payload", f"not a tether.v1.TwistCommand ({exc})") from None
+    msg = _message(pb.TwistCommand, payload, encoding)
+    if not CLIENT_NAME.fullmatch(msg.client):
+        raise CommandError("client", f"{msg.client[:100]!r} is not a name {CLIENT_NAME.pattern}")
+    if msg.seq < 1:
+        raise CommandError("seq", "must be at least 1 and increase within the stream")
+    if not msg.HasField("stamp"):
+        raise CommandError("stamp", "missing: the time of sending on the daemon's clock")
     values = list(msg.twist)
     if len(values) != 6:
         raise CommandError("twist", f"expected 6 values [vx vy vz wx wy wz], got {len(values)}")
     for i, v in enumerate(values):
         if not math.isfinite(v):
             raise CommandError(f"twist[{i}]", f"not finite ({v})")
-    linear = math.sqrt(values[0] ** 2 + values[1] ** 2 + values[2] ** 2)
-    angular = math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2)
+    # hypot, not a sum of squares: 1e308 squared overflows (a finite value must still be
+    # judged, not raise).
+    linear = math.hypot(*values[:3])
+    angular = math.hypot(*values[3:])
     if linear > max_linear_m_per_s:
         raise CommandError(
             "twist[0:3]", f"speed {linear:.3g} m/s above the limit {max_linear_m_per_s:g} m/s"
@@ -81,16 +101,13 @@ def decode_twist(
             "deadline_ms", f"{deadline_ms} outside [0, {MAX_DEADLINE_S * 1e3:g}] (0 = default)"
         )
     deadline_s = deadline_ms * 1e-3 if deadline_ms > 0.0 else default_deadline_s
-    stamp_ns = msg.stamp.seconds * 1_000_000_000 + msg.stamp.nanos if msg.HasField("stamp") else 0
-    return TwistTarget(int(msg.seq), np.array(values), deadline_s, stamp_ns)
+    stamp_ns = msg.stamp.seconds * 1_000_000_000 + msg.stamp.nanos
+    return TwistTarget(msg.client, int(msg.seq), np.array(values), deadline_s, stamp_ns)
 
 
-def decode_stop(payload: bytes) -> str:
+def decode_stop(payload: bytes, encoding: zenoh.Encoding | None) -> str:
     """The reason of a ``StopCommand``; raises CommandError for a payload that is not one."""
-    try:
-        msg = pb.StopCommand.FromString(payload)
-    except (DecodeError, RuntimeError, ValueError) as exc:
-        raise CommandError("payload", f"not a tether.v1.StopCommand ({exc})") from None
+    msg = _message(pb.StopCommand, payload, encoding)
     reason = msg.reason
     if len(reason) > 500:
         raise CommandError("reason", f"{len(reason)} characters; at most 500")

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.daemon.commands import DEFAULT_DEADLINE_S, MAX_DEADLINE_S
+from controller.daemon.recording_files import default_record_dir
 from controller.daemon.safety import SafetyConfig
 from controller.protocol.keys import Keys
 from controller.transport import TransportConfig
@@ -44,7 +45,7 @@ class DaemonConfig:
     wrench_decimation: Publish every n-th F/T sample.
     gripper_rate_hz: ``gripper`` publication rate [Hz].
     default_deadline_s: Twist deadline when a command leaves it 0 [s].
-    record_dir: Relative recording paths resolve against it.
+    record_dir: The recordings folder: requests name files in it, and nothing else.
     realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
         how long another thread may keep the interpreter lock when the loop wants it.
@@ -58,7 +59,7 @@ class DaemonConfig:
     wrench_decimation: int = 1
     gripper_rate_hz: float = 50.0
     default_deadline_s: float = DEFAULT_DEADLINE_S
-    record_dir: Path = field(default_factory=Path.cwd)
+    record_dir: Path = field(default_factory=default_record_dir)
     realtime_priority: int = 0
     switch_interval_s: float = 0.0002
 

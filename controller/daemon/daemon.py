@@ -40,12 +40,13 @@ from controller.daemon.loop import ControlLoop
 from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.publishers import StatePublisher, Topic, WrenchPublisher
 from controller.daemon.recorder import Recordings
+from controller.daemon.recording_files import RecordingFolder
 from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services
 from controller.daemon.skills.registry import skill_types
 from controller.protocol.topics import TOPIC_TYPES
+from controller.protocol.wire import PROTOCOL as VERSION
 
-VERSION = "tether.v1"
 #: How often the janitor collects young reference cycles [s] (the automatic collector is
 #: off while the loop runs; a collection of the young generations takes well under 1 ms).
 COLLECT_PERIOD_S = 30.0
@@ -98,13 +99,20 @@ class Daemon:
 
     def _topic(self, relative: str, express: bool = False) -> Topic:
         keys = self.config.keys
-        topic = Topic(self.session, f"{keys.prefix}/{relative}", self.recordings, express)
+        topic = Topic(
+            self.session,
+            f"{keys.prefix}/{relative}",
+            TOPIC_TYPES[relative],
+            self.recordings,
+            express,
+        )
         self._topics[relative] = topic
         return topic
 
     def _wire(self) -> None:
         cfg, keys, devices, session = self.config, self.config.keys, self.devices, self.session
         self.recordings = Recordings()
+        self.recording_folder = RecordingFolder(cfg.record_dir)
         self._closers.append(self.recordings.close_all)
         events_topic = self._topic("events")
         self.events = EventPublisher(events_topic.put, lambda: self.loop.now_s)
@@ -276,6 +284,7 @@ class Daemon:
             "force_limit_active": devices.force_torque is not None,
             "camera": None if self.camera is None else {"started": self.camera.started.is_set()},
             "recordings": self.recordings.status(),
+            "record_dir": str(self.recording_folder.root),
             "clients": sorted(self.clients),
             "transport": cfg.transport.describe(),
             "threads": sorted(t.name for t in threading.enumerate()),

@@ -49,17 +49,23 @@ from drivers.force_torque import ForceTorqueSensor, WrenchSample
 #: Commands and posted requests handled per tick at most: bounded work whatever arrives.
 MAX_COMMANDS_PER_TICK = 16
 MAX_REQUESTS_PER_TICK = 4
+#: Actions waiting for a device time (``at_time``) at most.
+MAX_TIMED = 16
 #: An F/T sample older than this counts as missing [s].
 FT_STALE_S = 0.02
 #: Ticks the robot holds before control stops at shutdown.
 SHUTDOWN_HOLD_TICKS = 100
 #: Internal errors within a second that end the loop instead of being held through.
 MAX_INTERNAL_ERRORS = 20
+#: How far ahead of the daemon's wall clock a command's stamp may be [s]: the error of a
+#: synchronised clock, or of the client library's offset estimate, is well inside it.
+MAX_CLOCK_AHEAD_S = 0.050
 _ZEROS6 = np.zeros(6)
 
 
 class Subscription(Protocol):
-    """A pull-mode zenoh subscriber (``try_recv`` returns a sample or None)."""
+    """A pull-mode zenoh subscriber (``try_recv`` returns a sample, with ``payload`` and
+    ``encoding``, or None)."""
 
     def try_recv(self) -> Any: ...
 
@@ -98,6 +104,7 @@ class ControlLoop:
     paced: Whether the arm's ticks follow the wall clock (for the timing statistics).
     default_deadline_s: Twist deadline when a command leaves it 0 [s].
     self_paced: Pace the ticks here, for a backend whose ``read_once`` does not wait (mock).
+    wall_clock_ns: The wall clock that command stamps are judged by [ns] (tests stop it).
     """
 
     def __init__(
@@ -116,6 +123,7 @@ class ControlLoop:
         paced: bool,
         default_deadline_s: float,
         self_paced: bool = False,
+        wall_clock_ns: Callable[[], int] = time.time_ns,
     ) -> None:
         self.arm = arm
         self.force_torque = force_torque
@@ -138,6 +146,7 @@ class ControlLoop:
         self._inbox: deque[tuple[Callable[[ControlLoop], Any], Future[Any]]] = deque()
         self._pacer = Pacer()
         self._self_paced = self_paced
+        self._wall_clock_ns = wall_clock_ns
         self._stop_requested = threading.Event()
         self.running = False
         self.now_s = 0.0
@@ -257,18 +266,36 @@ class ControlLoop:
         """Run ``fn(loop)`` (loop thread) on the first tick at or after device time
         ``time_s``, before it publishes: actions tied to the device clock, not to when a
         request happened to arrive (e.g. ending a seeded recording exactly). Call it on the
-        loop thread (from ``call``)."""
+        loop thread (from ``call``). At most ``MAX_TIMED`` wait at once."""
+        if len(self._timed) >= MAX_TIMED:
+            raise LoopError(f"{MAX_TIMED} actions already wait for a device time", "at_time_s")
         self._timed.append((time_s, fn))
         self._timed.sort(key=lambda item: item[0])
 
-    def call(self, fn: Callable[[ControlLoop], Any], timeout_s: float = 5.0) -> Any:
+    def call(
+        self, fn: Callable[[ControlLoop], Any], timeout_s: float = 5.0, urgent: bool = False
+    ) -> Any:
         """Run ``fn(loop)`` on the loop thread at the next tick and return its result (or
-        raise its exception). Raises TimeoutError if the loop does not get to it in time."""
+        raise its exception). ``urgent`` goes before every waiting request (a stop).
+
+        Raises TimeoutError if the loop does not take it within ``timeout_s``: it is then
+        withdrawn, so a request that timed out is never carried out later."""
         if not self.running:
             raise LoopError("the control loop is not running")
         future: Future[Any] = Future()
-        self._inbox.append((fn, future))
-        outcome = future.result(timeout_s)
+        if urgent:
+            self._inbox.appendleft((fn, future))
+        else:
+            self._inbox.append((fn, future))
+        try:
+            outcome = future.result(timeout_s)
+        except TimeoutError:
+            if future.cancel():
+                raise TimeoutError(
+                    f"the control loop did not take the request within {timeout_s:g} s; "
+                    "nothing of it was applied"
+                ) from None
+            outcome = future.result()  # taken just now: a tick's work at most
         del future
         if isinstance(outcome, _Failure):
             raise LoopError(outcome.reason, outcome.field, outcome.origin)
@@ -483,16 +510,30 @@ class ControlLoop:
             sample = self._stop_sub.try_recv()
             if sample is None:
                 break
-            self._on_stop(sample.payload.to_bytes(), tick)
+            self._handle_command("cmd/stop", self._on_stop, sample, tick)
         for _ in range(MAX_COMMANDS_PER_TICK):
             sample = self._twist_sub.try_recv()
             if sample is None:
                 break
-            self._on_twist(sample.payload.to_bytes(), tick)
+            self._handle_command("cmd/twist", self._on_twist, sample, tick)
 
-    def _on_stop(self, payload: bytes, tick: Tick | None) -> None:
+    def _handle_command(
+        self,
+        source: str,
+        handler: Callable[[bytes, Any, Tick | None], None],
+        sample: Any,
+        tick: Tick | None,
+    ) -> None:
+        """Run one command's handler. Whatever a client sent, and whatever bug of ours it
+        meets, it is rejected alone: it never counts toward ending the loop."""
         try:
-            reason = decode_stop(payload)
+            handler(sample.payload.to_bytes(), sample.encoding, tick)
+        except Exception as exc:
+            self.events.reject(source, "payload", f"not applied: internal error {exc!r}")
+
+    def _on_stop(self, payload: bytes, encoding: Any, tick: Tick | None) -> None:
+        try:
+            reason = decode_stop(payload, encoding)
         except CommandError as exc:
             # Stopping is the safe reading of a garbled stop: stop, and say it was garbled.
             self.events.reject("cmd/stop", exc.field, f"{exc.reason}; stopped anyway")
@@ -502,11 +543,12 @@ class ControlLoop:
                 self._recordings.offer(self._stop_key, payload, time.time_ns())
         self.stop_motion(f"stop: {reason}" if reason else "stop")
 
-    def _on_twist(self, payload: bytes, tick: Tick | None) -> None:
+    def _on_twist(self, payload: bytes, encoding: Any, tick: Tick | None) -> None:
         cfg = self.safety.config
         try:
             target = decode_twist(
                 payload,
+                encoding,
                 cfg.max_linear_speed_m_per_s,
                 cfg.max_angular_speed_rad_per_s,
                 self._default_deadline_s,
@@ -514,27 +556,52 @@ class ControlLoop:
         except CommandError as exc:
             self.events.reject("cmd/twist", exc.field, exc.reason)
             return
+        ids = {"client": target.client, "seq": target.seq}
         if self.mode not in (Mode.HOLD, Mode.TWIST) or tick is None:
             self.events.reject(
                 "cmd/twist",
                 "mode",
                 f"twists are taken in hold and twist modes; the mode is {self.mode.value}",
-                {"seq": target.seq},
+                ids,
+            )
+            return
+        # The deadline counts from the stamp, not from arrival: a command that waited out a
+        # stall (of the network, or of this process) is too late to apply.
+        age_s = (self._wall_clock_ns() - target.stamp_ns) * 1e-9
+        if age_s > target.deadline_s:
+            self.events.reject(
+                "cmd/twist",
+                "stamp",
+                f"sent {age_s * 1e3:.0f} ms ago, past its {target.deadline_s * 1e3:g} ms "
+                "deadline: too late to apply",
+                ids,
+            )
+            return
+        if age_s < -MAX_CLOCK_AHEAD_S:
+            self.events.reject(
+                "cmd/twist",
+                "stamp",
+                f"{-age_s * 1e3:.0f} ms ahead of the daemon's clock: stamp in the daemon's "
+                "clock (srv/time gives it)",
+                ids,
             )
             return
         now = tick.state.time_s
-        if self.watchdog.is_stale(target.seq, now):
-            return  # an older command overtaken by a newer one
+        refusal = self.watchdog.refusal(target.client, target.seq, now)
+        if refusal is not None:
+            self.events.reject("cmd/twist", *refusal, ids)
+            return
         if self.mode is Mode.HOLD:
             self._set_mode(
-                Mode.TWIST, "twist command", TwistFollower(tick.state.ee_pose, self._q_nominal)
+                Mode.TWIST,
+                f"twist from {target.client}",
+                TwistFollower(tick.state.ee_pose, self._q_nominal),
             )
         follower = self._controller
         assert isinstance(follower, TwistFollower)
         follower.twist = target.twist
-        self.watchdog.accept(target.seq, now, target.deadline_s)
-        if target.stamp_ns:
-            self._latency_stamp_ns = target.stamp_ns
+        self.watchdog.accept(target.client, target.seq, now, target.deadline_s - max(age_s, 0.0))
+        self._latency_stamp_ns = target.stamp_ns
         if self._recordings.active:
             self._recordings.offer(self._twist_key, payload, time.time_ns())
 
@@ -589,7 +656,7 @@ class ControlLoop:
             raise LoopError(f"mode {mode.value} cannot be requested", "mode")
         self._set_mode(mode, "requested", controllers[mode]())
         if mode is Mode.TWIST:  # nothing streamed yet: hold unless a twist arrives in time
-            self.watchdog.accept(-1, self.now_s, self._default_deadline_s)
+            self.watchdog.accept("", 0, self.now_s, self._default_deadline_s)
         return {"mode": self.mode.value}
 
     def _recover(self) -> None:

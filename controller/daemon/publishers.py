@@ -14,11 +14,13 @@ from typing import Protocol
 
 import numpy as np
 import zenoh
+from google.protobuf.message import Message
 from numpy.typing import NDArray
 
 from controller.daemon.recorder import Recordings
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import quaternion_xyzw
+from controller.protocol.wire import encoding_of
 from controller.streams import matched
 from drivers.arm import ArmState
 from drivers.force_torque import WrenchSample
@@ -35,18 +37,21 @@ class Output(Protocol):
 
 
 class Topic:
-    """A zenoh publisher whose messages also go to the active recordings."""
+    """A zenoh publisher of ``message`` (its encoding names the type, as every payload's
+    does), whose messages also go to the active recordings."""
 
     def __init__(
         self,
         session: zenoh.Session,
         key: str,
+        message: type[Message],
         recordings: Recordings,
         express: bool = False,
     ) -> None:
         self.key = key
         self._publisher = session.declare_publisher(
             key,
+            encoding=encoding_of(message),
             congestion_control=zenoh.CongestionControl.DROP,
             express=express,
         )

@@ -6,6 +6,11 @@ runs, a locked append); a thread per recording writes the queue to its file with
 writer falls behind (a slow disk, camera frames), new messages are dropped and counted, never
 buffered without bound, and the loop never waits for the disk.
 
+The writer thread also ends the file's chunk and flushes it every
+``controller.recording.FLUSH_PERIOD_S``, messages or not, so a daemon killed mid-recording
+leaves a file that ``tether record recover`` makes whole, short of its last half second. The
+compression and the write happen on that thread, never on the loop's.
+
 ``tether record`` uses the same class on the client side, fed by zenoh subscribers.
 """
 
@@ -25,6 +30,8 @@ from controller.recording import McapRecorder
 #: Queue bounds per recording: ~10 s of 1 kHz state and wrench, or 64 MiB.
 MAX_QUEUED_MESSAGES = 20_000
 MAX_QUEUED_BYTES = 64 << 20
+#: Recordings one daemon runs at once: each costs a thread, a queue and an open file.
+MAX_RECORDINGS = 4
 #: How often the writer thread drains its queue [s]: short batches keep its turns at the
 #: interpreter lock short.
 DRAIN_PERIOD_S = 0.004
@@ -113,6 +120,7 @@ class QueuedRecorder:
         try:
             while not self._stop.wait(DRAIN_PERIOD_S):
                 self._write(self._take())
+                self._recorder.flush_if_due()
             self._write(self._take())
             for name, record in self._closing_metadata.items():
                 self._recorder.add_metadata(name, record)
@@ -182,6 +190,11 @@ class Recordings:
             key = str(path)
             if key in self._by_path:
                 raise ValueError(f"path: already recording to {path}")
+            if len(self._by_path) >= MAX_RECORDINGS:
+                raise ValueError(
+                    f"path: {MAX_RECORDINGS} recordings are running, the most at once; "
+                    "stop one first"
+                )
             recorder = QueuedRecorder(path, channels, metadata)
             self._by_path[key] = recorder
             self._active = tuple(self._by_path.values())
@@ -209,6 +222,9 @@ class Recordings:
     ) -> RecordingSummary:
         """Stop the recording at ``path`` (or the only one running), adding ``metadata``."""
         return self.detach(path).close(metadata=metadata)
+
+    def is_recording(self, path: str) -> bool:
+        return path in self._by_path
 
     def status(self) -> list[dict[str, object]]:
         return [r.status() for r in self._active]

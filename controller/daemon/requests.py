@@ -1,8 +1,10 @@
-"""Checking the fields of a service request (``Request.payload_json``).
+"""Checking a service request: the ``Request`` message, then its fields (``payload_json``).
 
-Each service reads its fields through ``Fields``, which raises RequestError naming the field
-for a missing, mistyped or out-of-range value, and ``finish()`` rejects fields the service does
-not know, so a typo never passes silently.
+``decode_request`` checks the message as every payload is checked (``controller.protocol.wire``)
+and asks for its fields as a JSON object: a request without them is no request (random or cut
+bytes often parse as an empty message). Each service reads its fields through ``Fields``, which
+raises RequestError naming the field for a missing, mistyped or out-of-range value, and
+``finish()`` rejects fields the service does not know, so a typo never passes silently.
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from google.protobuf.message import DecodeError
+import zenoh
 
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import WireError, parse
 
 _MISSING = object()
 #: Largest request payload a service reads [bytes].
@@ -30,18 +33,18 @@ class RequestError(ValueError):
         self.reason = reason
 
 
-def decode_request(payload: bytes | None) -> tuple[str, dict[str, Any]]:
-    """(client, fields) of a ``Request`` payload; an absent payload means no fields."""
-    if not payload:
-        return "", {}
-    if len(payload) > MAX_PAYLOAD_BYTES:
+def decode_request(
+    payload: bytes | None, encoding: zenoh.Encoding | None
+) -> tuple[str, dict[str, Any]]:
+    """(client, fields) of a ``Request`` payload; raises RequestError naming what is wrong."""
+    if payload is not None and len(payload) > MAX_PAYLOAD_BYTES:
         raise RequestError("payload", f"{len(payload)} bytes; at most {MAX_PAYLOAD_BYTES}")
     try:
-        msg = pb.Request.FromString(payload)
-    except (DecodeError, RuntimeError, ValueError) as exc:
-        raise RequestError("payload", f"not a tether.v1.Request ({exc})") from None
+        msg = parse(pb.Request, payload or b"", encoding)
+    except WireError as exc:
+        raise RequestError(exc.field, exc.reason) from None
     if not msg.payload_json:
-        return msg.client, {}
+        raise RequestError("payload_json", 'missing: the fields as a JSON object ("{}" for none)')
     try:
         fields = json.loads(msg.payload_json)
     except (json.JSONDecodeError, RecursionError) as exc:

@@ -1,77 +1,79 @@
-"""The ``srv/*`` queryables: each takes a ``Request`` and answers a ``Reply``.
+"""The ``srv/*`` services: each takes a ``Request`` and answers a ``Reply``.
 
-One pull-mode queryable on ``srv/**`` feeds a dispatcher thread, which hands each query to a
-small worker pool (a gripper move or a scene load takes seconds and must not hold up a mode
-switch). At most ``MAX_IN_FLIGHT`` queries are handled at once; beyond that the reply is
-"busy", so a flood of queries costs bounded memory and threads. Anything that touches the
-arm's control runs on the loop thread through ``ControlLoop.call``.
+``controller.daemon.dispatch`` checks each query, routes it to its service's lane and answers
+it; the handlers here read their fields and act. Anything that touches the arm's control runs
+on the loop thread through ``ControlLoop.call``, with a bounded wait: a request the loop has
+not taken by then is withdrawn, never applied late.
 
-A malformed request, an unknown service or field, a bad value or a rejected skill gets
-``Reply(ok=False, error, error_field)`` and a REJECTED event; nothing of it is applied.
+Services (payload fields in brackets, ``?`` optional) and their lanes:
 
-Services (payload fields in brackets, ``?`` optional):
-
-=================  ==============================================================
-info               robot, devices, keys, limits, skills, mode, recordings, clients
-stats              loop timing, latency, memory [reset?]
-mode               switch mode [mode: idle|teach|hold|twist]
-stop               end any motion and hold [reason?]
-skill/start        [skill: {type, id?, timeout_s?, max_force_n?, params?}]
-skill/abort        [id?]
-skill/status       [id?]
-gripper            [action: homing|move|grasp|stop, width_m, speed_m_per_s?, force_n?,
-                   epsilon_inner_m?, epsilon_outer_m?, timeout_s?]; answers when done
-record/start       [path, topics?, metadata?, overwrite?]
-record/stop        [path?, metadata?, at_time_s?]  (metadata known only at the end; stop at
-                   a device time)
-record/status
-ft/bias            [samples?]
-sim/reset          [seed?]                      (sim backends only)
-sim/scene          [scene?, seed?]              (sim backends only; no scene: the current)
+=================  ============================================================== =======
+info               robot, devices, keys, limits, skills, mode, recordings, clients quick
+time               the daemon's wall clock [ns] and device clock [s]               quick
+stats              loop timing, latency, memory [reset?]                           quick
+mode               switch mode [mode: idle|teach|hold|twist]                       quick
+stop               end any motion and hold [reason?]                               stop
+skill/start        [skill: {type, id?, timeout_s?, max_force_n?, params?}]         quick
+skill/abort        [id?]                                                           quick
+skill/status       [id?]                                                           quick
+gripper            [action: homing|move|grasp|stop, width_m, speed_m_per_s?,      gripper
+                   force_n?, epsilon_inner_m?, epsilon_outer_m?, timeout_s?]
+record/start       [name, topics?, metadata?, overwrite?]                          quick
+record/stop        [name?, metadata?, at_time_s?]  (metadata known only at the     slow
+                   end; stop at a device time, at most MAX_STOP_AHEAD_S ahead)
+record/status      running recordings, and the files in the folder                 quick
+record/fetch       [name, offset?, length?] a piece of a finished recording        quick
+ft/bias            [samples?]                                                      slow
+sim/reset          [seed?]                      (sim backends only)                quick
+sim/scene          [scene?, seed?]              (sim backends only)                slow
                    both answer ``state_seq``: the states after it show the new world
-sim/demonstrate    [style, seed?, path, topics?, metadata?]   reset, teach mode, record, demo
-sim/demonstrator   status of the simulated demonstrator (active, done, opened, events)
-sim/ground_truth                                (sim only; for experiments, never policies)
-=================  ==============================================================
+sim/demonstrate    [style, seed?, name, topics?, metadata?]  reset, teach, record   slow
+sim/demonstrator   status of the simulated demonstrator (active, done, opened)     quick
+sim/ground_truth                                (sim only; never for policies)     quick
+=================  ============================================================== =======
+
+Recordings take a name in the daemon's recordings folder, never a path
+(``controller.daemon.recording_files``).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import queue
 import resource
 import threading
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+import time
+from concurrent.futures import Future
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import zenoh
 
+from controller.daemon.dispatch import Dispatcher, Lane, Service
 from controller.daemon.events import Kind
 from controller.daemon.gripper import GripperCommand
 from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import REQUESTABLE_MODES, Mode
-from controller.daemon.requests import Fields, RequestError, decode_request
+from controller.daemon.recording_files import MAX_PIECE_BYTES
+from controller.daemon.requests import Fields, RequestError
 from controller.daemon.skills.base import SkillSpecError
 from controller.daemon.skills.registry import build_skill
-from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES, resolve_topics
 from drivers.arm import ControlMode
-from drivers.errors import DriverError
 
 if TYPE_CHECKING:
     from controller.daemon.daemon import Daemon
 
-MAX_IN_FLIGHT = 16
-WORKERS = 4
 #: How long a service waits for the loop to take its request [s].
 LOOP_TIMEOUT_S = 5.0
 #: Scene loads compile a model and restart the renderer.
 SCENE_TIMEOUT_S = 60.0
-
-Handler = Callable[[str, Fields], dict[str, Any]]
+#: How far ahead of the device clock a recording may be stopped [s], and how long (wall
+#: clock) a stop waits for that time before it gives up and leaves the recording running [s].
+MAX_STOP_AHEAD_S = 30.0
+RECORD_STOP_TIMEOUT_S = 45.0
+#: The gripper's lane: one worker may wait out a move while another takes a stop.
+GRIPPER_LANE = Lane(workers=2, in_flight=4)
 
 
 def rss_mb() -> dict[str, float]:
@@ -84,10 +86,6 @@ def rss_mb() -> dict[str, float]:
         pass
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
     return {"rss_mb": round(current, 1), "peak_rss_mb": round(peak, 1)}
-
-
-#: How long a stop at a device time may wait for that time (fast pace or real time) [s].
-RECORD_STOP_TIMEOUT_S = 120.0
 
 
 def _metadata_records(metadata: dict[str, Any]) -> dict[str, dict[str, str]]:
@@ -106,121 +104,57 @@ class Services:
     def __init__(self, daemon: Daemon, session: zenoh.Session) -> None:
         self.daemon = daemon
         self.loop: ControlLoop = daemon.loop
-        self._prefix = daemon.config.keys.srv("")
         self._demo_lock = threading.Lock()
         self._demo_events_sent = 0
-        self._handlers: dict[str, Handler] = {
-            "info": self.info,
-            "stats": self.stats,
-            "mode": self.mode,
-            "stop": self.stop,
-            "skill/start": self.skill_start,
-            "skill/abort": self.skill_abort,
-            "skill/status": self.skill_status,
-            "gripper": self.gripper,
-            "record/start": self.record_start,
-            "record/stop": self.record_stop,
-            "record/status": self.record_status,
-            "ft/bias": self.ft_bias,
+        services: dict[str, Service] = {
+            "info": Service(self.info),
+            "time": Service(self.time),
+            "stats": Service(self.stats),
+            "mode": Service(self.mode),
+            "stop": Service(self.stop, "stop"),
+            "skill/start": Service(self.skill_start),
+            "skill/abort": Service(self.skill_abort),
+            "skill/status": Service(self.skill_status),
+            "gripper": Service(self.gripper, "gripper"),
+            "record/start": Service(self.record_start),
+            "record/stop": Service(self.record_stop, "slow"),
+            "record/status": Service(self.record_status),
+            "record/fetch": Service(self.record_fetch),
+            "ft/bias": Service(self.ft_bias, "slow"),
         }
         if daemon.devices.simulation is not None:
-            self._handlers |= {
-                "sim/reset": self.sim_reset,
-                "sim/scene": self.sim_scene,
-                "sim/ground_truth": self.sim_ground_truth,
-                "sim/demonstrate": self.sim_demonstrate,
-                "sim/demonstrator": self.sim_demonstrator,
+            services |= {
+                "sim/reset": Service(self.sim_reset),
+                "sim/scene": Service(self.sim_scene, "slow"),
+                "sim/ground_truth": Service(self.sim_ground_truth),
+                "sim/demonstrate": Service(self.sim_demonstrate, "slow"),
+                "sim/demonstrator": Service(self.sim_demonstrator),
             }
-        self._queryable = session.declare_queryable(
-            self._prefix + "**", zenoh.handlers.FifoChannel(64)
+        self._dispatcher = Dispatcher(
+            session,
+            daemon.config.keys.srv(""),
+            services,
+            daemon.events,
+            extra_lanes={"gripper": GRIPPER_LANE},
         )
-        self._queries = self._queryable.handler  # block on the channel (see controller.streams)
-        self._pool = ThreadPoolExecutor(WORKERS, thread_name_prefix="srv")
-        self._slots = threading.BoundedSemaphore(MAX_IN_FLIGHT)
-        self._thread = threading.Thread(target=self._dispatch, name="srv-dispatch", daemon=True)
-        self._thread.start()
 
     @property
     def names(self) -> list[str]:
-        return sorted(self._handlers)
-
-    # -- dispatch ---------------------------------------------------------------------------
-    def _dispatch(self) -> None:
-        while True:
-            try:
-                query = self._queries.recv()
-            except zenoh.ZError:  # the queryable was undeclared: shutting down
-                return
-            if not self._slots.acquire(blocking=False):
-                self._reply(query, "", error=RequestError("", "busy: too many requests in flight"))
-                continue
-            try:
-                self._pool.submit(self._handle, query)
-            except RuntimeError:  # the pool is shut down
-                self._slots.release()
-                return
-
-    def _handle(self, query: zenoh.Query) -> None:
-        try:
-            key = str(query.key_expr)
-            name = key[len(self._prefix) :] if key.startswith(self._prefix) else ""
-            if any(c in name for c in "*$") or not name:
-                self._reply(query, key, error=RequestError("key", f"{key} is not a service key"))
-                return
-            handler = self._handlers.get(name)
-            source = f"srv/{name}" if handler is not None else "srv/unknown"
-            try:
-                if handler is None:
-                    raise RequestError(
-                        "service", f"no service {name!r}; services: {', '.join(self.names)}"
-                    )
-                payload = query.payload.to_bytes() if query.payload is not None else b""
-                client, data = decode_request(payload)
-                fields = Fields(data)
-                result = handler(client, fields)
-            except (RequestError, SkillSpecError, LoopError, ValueError, TimeoutError) as exc:
-                field = getattr(exc, "field", "")
-                reason = getattr(exc, "reason", None) or str(exc) or type(exc).__name__
-                self.daemon.events.reject(source, field, reason)
-                self._reply(query, key, error=RequestError(field, reason))
-                return
-            except DriverError as exc:
-                self._reply(query, key, error=RequestError(getattr(exc, "field", ""), str(exc)))
-                return
-            self._reply(query, key, result=result)
-        except Exception as exc:  # a bug in one service must not take the dispatcher down
-            self._reply(query, "", error=RequestError("", f"internal error: {exc!r}"))
-        finally:
-            self._slots.release()
-
-    def _reply(
-        self,
-        query: zenoh.Query,
-        key: str,
-        result: dict[str, Any] | None = None,
-        error: RequestError | None = None,
-    ) -> None:
-        if error is not None:
-            reply = pb.Reply(ok=False, error=str(error), error_field=error.field)
-        else:
-            reply = pb.Reply(ok=True, payload_json=json.dumps(result or {}, default=_jsonable))
-        concrete = key if key and not any(c in key for c in "*$") else self._prefix + "error"
-        try:
-            query.reply(concrete, reply.SerializeToString())
-        except zenoh.ZError:
-            pass  # the querier went away
-        finally:
-            query.drop()
+        return self._dispatcher.names
 
     def close(self) -> None:
-        self._queryable.undeclare()
-        self._thread.join(2.0)
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._dispatcher.close()
 
     # -- information --------------------------------------------------------------------------
     def info(self, client: str, f: Fields) -> dict[str, Any]:
         f.finish()
         return self.daemon.info()
+
+    def time(self, client: str, f: Fields) -> dict[str, Any]:
+        """The clocks now: a client on another host estimates its offset from the wall clock
+        (half the round trip is the error), and stamps its twists in the daemon's clock."""
+        f.finish()
+        return {"wall_ns": time.time_ns(), "device_time_s": self.loop.now_s}
 
     def stats(self, client: str, f: Fields) -> dict[str, Any]:
         reset = f.boolean("reset", False)
@@ -251,7 +185,7 @@ class Services:
             loop.stop_motion(f"stop{who}" + (f": {reason}" if reason else ""))
             return {"mode": loop.mode.value}
 
-        return dict(self.loop.call(stop, LOOP_TIMEOUT_S))
+        return dict(self.loop.call(stop, LOOP_TIMEOUT_S, urgent=True))
 
     def skill_start(self, client: str, f: Fields) -> dict[str, Any]:
         spec = f.mapping("skill")
@@ -347,19 +281,11 @@ class Services:
         return {"ok": bool(outcome["ok"]), "state": outcome["state"]}
 
     # -- recording ------------------------------------------------------------------------------
-    def _resolve_path(self, text: str) -> Path:
-        path = Path(text).expanduser()
-        if not path.is_absolute():
-            path = self.daemon.config.record_dir / path
-        if path.suffix != ".mcap":
-            raise RequestError("path", f"{text!r} must end in .mcap")
-        return path.resolve()
-
     def _recording_request(
         self, client: str, f: Fields
-    ) -> tuple[Path, Any, dict[str, dict[str, str]]]:
+    ) -> tuple[Path, dict[str, Any], dict[str, dict[str, str]]]:
         """Path, channels and metadata of a recording request, checked (nothing started)."""
-        path = self._resolve_path(f.string("path"))
+        path = self.daemon.recording_folder.path(f.string("name", max_length=200))
         topics = f.strings("topics", None)
         metadata = f.mapping("metadata", {})
         overwrite = f.boolean("overwrite", False)
@@ -369,22 +295,24 @@ class Services:
         except ValueError as exc:
             raise RequestError("topics", str(exc).removeprefix("topics: ")) from None
         if path.exists() and not overwrite:
-            raise RequestError("path", f"{path} exists; pass overwrite to replace it")
+            raise RequestError("name", f"{path.name} exists; pass overwrite to replace it")
         records = {"tether.recording": self.daemon.recording_metadata(client)}
         records.update(_metadata_records(metadata))
         return path, channels, records
 
     def _start_recording(
-        self, path: Path, channels: Any, records: dict[str, dict[str, str]]
+        self, path: Path, channels: dict[str, Any], records: dict[str, dict[str, str]]
     ) -> dict[str, Any]:
         try:
             recorder = self.daemon.recordings.start(path, channels, records)
         except OSError as exc:
-            raise RequestError("path", f"cannot write {path}: {exc.strerror or exc}") from None
+            raise RequestError("name", f"cannot write {path}: {exc.strerror or exc}") from None
+        except ValueError as exc:
+            raise RequestError("name", str(exc).removeprefix("path: ")) from None
         self.daemon.events.publish(
             Kind.INFO, "recorder", f"recording to {path}", {"path": str(path)}
         )
-        return {"path": str(recorder.path), "topics": sorted(recorder.keys)}
+        return {"name": path.name, "path": str(recorder.path), "topics": sorted(recorder.keys)}
 
     def record_start(self, client: str, f: Fields) -> dict[str, Any]:
         request = self._recording_request(client, f)
@@ -392,39 +320,77 @@ class Services:
         return self._start_recording(*request)
 
     def record_stop(self, client: str, f: Fields) -> dict[str, Any]:
-        text = f.string("path", None)
+        name = f.string("name", None, max_length=200)
         metadata = f.mapping("metadata", {})
         at_time = f.number("at_time_s", 0.0, 1e9, default=None)
         f.finish()
         records = _metadata_records(metadata)
-        path = None if text is None else str(self._resolve_path(text))
+        path = None if name is None else str(self.daemon.recording_folder.path(name))
+        if at_time is not None and at_time > self.loop.now_s + MAX_STOP_AHEAD_S:
+            raise RequestError(
+                "at_time_s",
+                f"{at_time:g} s is more than {MAX_STOP_AHEAD_S:g} s past the device clock "
+                f"({self.loop.now_s:.3f} s)",
+            )
         try:
             if at_time is None:
                 summary = self.daemon.recordings.stop(path, records)
             else:  # stop on the device clock: what is recorded does not hang on this request
                 summary = self._detach_at(path, float(at_time)).close(metadata=records)
         except ValueError as exc:
-            raise RequestError("path", str(exc).removeprefix("path: ")) from None
+            raise RequestError("name", str(exc).removeprefix("path: ")) from None
         self.daemon.events.publish(
             Kind.INFO, "recorder", f"recorded {summary.path}", summary.as_dict()
         )
         return summary.as_dict()
 
     def _detach_at(self, path: str | None, time_s: float) -> Any:
+        """The recording at ``path``, taken off the topics on the first tick at or after
+        device time ``time_s``. If that tick does not come within RECORD_STOP_TIMEOUT_S (the
+        arm on its brakes, say), the stop is withdrawn and the recording goes on."""
         taken: Future[Any] = Future()
 
         def detach(loop: ControlLoop) -> None:
+            if not taken.set_running_or_notify_cancel():
+                return  # withdrawn: the request timed out
             try:
                 taken.set_result(self.daemon.recordings.detach(path))
             except ValueError as exc:
                 taken.set_exception(exc)
 
-        self.loop.call(lambda loop: loop.at_time(time_s, detach))
-        return taken.result(RECORD_STOP_TIMEOUT_S)
+        self.loop.call(lambda loop: loop.at_time(time_s, detach), LOOP_TIMEOUT_S)
+        try:
+            return taken.result(RECORD_STOP_TIMEOUT_S)
+        except TimeoutError:
+            if not taken.cancel():  # it was taken off just now
+                return taken.result()
+            raise RequestError(
+                "at_time_s",
+                f"device time {time_s:g} s not reached within {RECORD_STOP_TIMEOUT_S:g} s "
+                f"(now {self.loop.now_s:.3f} s); the recording goes on",
+            ) from None
 
     def record_status(self, client: str, f: Fields) -> dict[str, Any]:
         f.finish()
-        return {"recordings": self.daemon.recordings.status(), "topics": list(TOPIC_TYPES)}
+        folder = self.daemon.recording_folder
+        return {
+            "recordings": self.daemon.recordings.status(),
+            "folder": str(folder.root),
+            "files": folder.listing(),
+            "topics": list(TOPIC_TYPES),
+        }
+
+    def record_fetch(self, client: str, f: Fields) -> dict[str, Any]:
+        """A piece of a finished recording (the reply's ``data``)."""
+        name = f.string("name", max_length=200)
+        offset = f.integer("offset", 0, 1 << 50, default=0)
+        length = f.integer("length", 1, MAX_PIECE_BYTES, default=MAX_PIECE_BYTES)
+        f.finish()
+        path = self.daemon.recording_folder.path(name)
+        if self.daemon.recordings.is_recording(str(path)):
+            raise RequestError("name", f"{name} is still being recorded; stop it first")
+        data, size = self.daemon.recording_folder.piece(name, offset, length)
+        return {"name": name, "offset": offset, "size": size, "_data": data}
 
     # -- sensors --------------------------------------------------------------------------------
     def ft_bias(self, client: str, f: Fields) -> dict[str, Any]:
@@ -542,11 +508,3 @@ class Services:
         sim = self.daemon.devices.simulation
         assert sim is not None
         return dict(sim.ground_truth())
-
-
-def _jsonable(value: object) -> object:
-    """JSON fallback for numpy scalars and arrays in service answers."""
-    tolist = getattr(value, "tolist", None)
-    if callable(tolist):
-        return tolist()
-    return str(value)

@@ -1,4 +1,4 @@
-"""Key expressions under ``tether/<robot>/`` (DESIGN.md, Wire protocol)."""
+"""Key expressions under ``tether/<robot>/`` (docs/protocol.md, Keys)."""
 
 from __future__ import annotations
 

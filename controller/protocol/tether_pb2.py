@@ -4,18 +4,15 @@
 # source: tether.proto
 # Protobuf Python Version: 7.35.1
 """Generated protocol buffer code."""
+
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import descriptor_pool as _descriptor_pool
 from google.protobuf import runtime_version as _runtime_version
 from google.protobuf import symbol_database as _symbol_database
 from google.protobuf.internal import builder as _builder
+
 _runtime_version.ValidateProtobufRuntimeVersion(
-    _runtime_version.Domain.PUBLIC,
-    7,
-    35,
-    1,
-    '',
-    'tether.proto'
+    _runtime_version.Domain.PUBLIC, 7, 35, 1, "", "tether.proto"
 )
 # @@protoc_insertion_point(imports)
 
@@ -25,37 +22,39 @@ _sym_db = _symbol_database.Default()
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x0ctether.proto\x12\ttether.v1\x1a\x1fgoogle/protobuf/timestamp.proto\"P\n\x06Header\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\x0e\n\x06time_s\x18\x02 \x01(\x01\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01\"X\n\x04Pose\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.tether.v1.Vector3\x12*\n\x0borientation\x18\x02 \x01(\x0b\x32\x15.tether.v1.Quaternion\"\x84\x01\n\x06Wrench\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12!\n\x05\x66orce\x18\x02 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\"\n\x06torque\x18\x03 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x10\n\x08\x66rame_id\x18\x04 \x01(\t\"\xb6\x02\n\x08\x41rmState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\t\n\x01q\x18\x02 \x03(\x01\x12\n\n\x02\x64q\x18\x03 \x03(\x01\x12\r\n\x05tau_j\x18\x04 \x03(\x01\x12\x0f\n\x07tau_ext\x18\x05 \x03(\x01\x12 \n\x07\x65\x65_pose\x18\x06 \x01(\x0b\x32\x0f.tether.v1.Pose\x12\x10\n\x08\x65\x65_twist\x18\x07 \x03(\x01\x12&\n\nforce_base\x18\x08 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\'\n\x0btorque_base\x18\t \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x17\n\x0fgripper_width_m\x18\n \x01(\x01\x12\x0c\n\x04mode\x18\x0b \x01(\t\x12\x14\n\x0c\x61\x63tive_skill\x18\x0c \x01(\t\x12\x0e\n\x06\x65rrors\x18\r \x03(\t\"i\n\x0cGripperState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x12\n\nis_grasped\x18\x03 \x01(\x08\x12\x11\n\tis_moving\x18\x04 \x01(\x08\"\xc0\x02\n\x05\x45vent\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12#\n\x04kind\x18\x02 \x01(\x0e\x32\x15.tether.v1.Event.Kind\x12\x0e\n\x06source\x18\x03 \x01(\t\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\x14\n\x0c\x64\x65tails_json\x18\x05 \x01(\t\"\xb7\x01\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\x11\n\rSKILL_STARTED\x10\x01\x12\x0e\n\nTRANSITION\x10\x02\x12\x0b\n\x07\x43ONTACT\x10\x03\x12\x0e\n\nSKILL_DONE\x10\x04\x12\x10\n\x0cSKILL_FAILED\x10\x05\x12\x0f\n\x0bSAFETY_STOP\x10\x06\x12\x0c\n\x08REJECTED\x10\x07\x12\x10\n\x0cMODE_CHANGED\x10\x08\x12\x0c\n\x08WATCHDOG\x10\t\x12\x08\n\x04INFO\x10\n\"j\n\x0cTwistCommand\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\r\n\x05twist\x18\x02 \x03(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x03 \x01(\x01\x12)\n\x05stamp\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\"\x1d\n\x0bStopCommand\x12\x0e\n\x06reason\x18\x01 \x01(\t\"/\n\x07Request\x12\x0e\n\x06\x63lient\x18\x01 \x01(\t\x12\x14\n\x0cpayload_json\x18\x02 \x01(\t\"M\n\x05Reply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\r\n\x05\x65rror\x18\x02 \x01(\t\x12\x13\n\x0b\x65rror_field\x18\x03 \x01(\t\x12\x14\n\x0cpayload_json\x18\x04 \x01(\tb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(
+    b'\n\x0ctether.proto\x12\ttether.v1\x1a\x1fgoogle/protobuf/timestamp.proto"P\n\x06Header\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\x0e\n\x06time_s\x18\x02 \x01(\x01\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01"X\n\x04Pose\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.tether.v1.Vector3\x12*\n\x0borientation\x18\x02 \x01(\x0b\x32\x15.tether.v1.Quaternion"\x84\x01\n\x06Wrench\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12!\n\x05\x66orce\x18\x02 \x01(\x0b\x32\x12.tether.v1.Vector3\x12"\n\x06torque\x18\x03 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x10\n\x08\x66rame_id\x18\x04 \x01(\t"\xb6\x02\n\x08\x41rmState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\t\n\x01q\x18\x02 \x03(\x01\x12\n\n\x02\x64q\x18\x03 \x03(\x01\x12\r\n\x05tau_j\x18\x04 \x03(\x01\x12\x0f\n\x07tau_ext\x18\x05 \x03(\x01\x12 \n\x07\x65\x65_pose\x18\x06 \x01(\x0b\x32\x0f.tether.v1.Pose\x12\x10\n\x08\x65\x65_twist\x18\x07 \x03(\x01\x12&\n\nforce_base\x18\x08 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\'\n\x0btorque_base\x18\t \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x17\n\x0fgripper_width_m\x18\n \x01(\x01\x12\x0c\n\x04mode\x18\x0b \x01(\t\x12\x14\n\x0c\x61\x63tive_skill\x18\x0c \x01(\t\x12\x0e\n\x06\x65rrors\x18\r \x03(\t"i\n\x0cGripperState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x12\n\nis_grasped\x18\x03 \x01(\x08\x12\x11\n\tis_moving\x18\x04 \x01(\x08"\xc0\x02\n\x05\x45vent\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12#\n\x04kind\x18\x02 \x01(\x0e\x32\x15.tether.v1.Event.Kind\x12\x0e\n\x06source\x18\x03 \x01(\t\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\x14\n\x0c\x64\x65tails_json\x18\x05 \x01(\t"\xb7\x01\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\x11\n\rSKILL_STARTED\x10\x01\x12\x0e\n\nTRANSITION\x10\x02\x12\x0b\n\x07\x43ONTACT\x10\x03\x12\x0e\n\nSKILL_DONE\x10\x04\x12\x10\n\x0cSKILL_FAILED\x10\x05\x12\x0f\n\x0bSAFETY_STOP\x10\x06\x12\x0c\n\x08REJECTED\x10\x07\x12\x10\n\x0cMODE_CHANGED\x10\x08\x12\x0c\n\x08WATCHDOG\x10\t\x12\x08\n\x04INFO\x10\n"z\n\x0cTwistCommand\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\r\n\x05twist\x18\x02 \x03(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x03 \x01(\x01\x12)\n\x05stamp\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0e\n\x06\x63lient\x18\x05 \x01(\t"\x1d\n\x0bStopCommand\x12\x0e\n\x06reason\x18\x01 \x01(\t"/\n\x07Request\x12\x0e\n\x06\x63lient\x18\x01 \x01(\t\x12\x14\n\x0cpayload_json\x18\x02 \x01(\t"[\n\x05Reply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\r\n\x05\x65rror\x18\x02 \x01(\t\x12\x13\n\x0b\x65rror_field\x18\x03 \x01(\t\x12\x14\n\x0cpayload_json\x18\x04 \x01(\t\x12\x0c\n\x04\x64\x61ta\x18\x05 \x01(\x0c\x62\x06proto3'
+)
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
-_builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'tether_pb2', _globals)
+_builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, "tether_pb2", _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
-  DESCRIPTOR._loaded_options = None
-  _globals['_HEADER']._serialized_start=60
-  _globals['_HEADER']._serialized_end=140
-  _globals['_VECTOR3']._serialized_start=142
-  _globals['_VECTOR3']._serialized_end=184
-  _globals['_QUATERNION']._serialized_start=186
-  _globals['_QUATERNION']._serialized_end=242
-  _globals['_POSE']._serialized_start=244
-  _globals['_POSE']._serialized_end=332
-  _globals['_WRENCH']._serialized_start=335
-  _globals['_WRENCH']._serialized_end=467
-  _globals['_ARMSTATE']._serialized_start=470
-  _globals['_ARMSTATE']._serialized_end=780
-  _globals['_GRIPPERSTATE']._serialized_start=782
-  _globals['_GRIPPERSTATE']._serialized_end=887
-  _globals['_EVENT']._serialized_start=890
-  _globals['_EVENT']._serialized_end=1210
-  _globals['_EVENT_KIND']._serialized_start=1027
-  _globals['_EVENT_KIND']._serialized_end=1210
-  _globals['_TWISTCOMMAND']._serialized_start=1212
-  _globals['_TWISTCOMMAND']._serialized_end=1318
-  _globals['_STOPCOMMAND']._serialized_start=1320
-  _globals['_STOPCOMMAND']._serialized_end=1349
-  _globals['_REQUEST']._serialized_start=1351
-  _globals['_REQUEST']._serialized_end=1398
-  _globals['_REPLY']._serialized_start=1400
-  _globals['_REPLY']._serialized_end=1477
+    DESCRIPTOR._loaded_options = None
+    _globals["_HEADER"]._serialized_start = 60
+    _globals["_HEADER"]._serialized_end = 140
+    _globals["_VECTOR3"]._serialized_start = 142
+    _globals["_VECTOR3"]._serialized_end = 184
+    _globals["_QUATERNION"]._serialized_start = 186
+    _globals["_QUATERNION"]._serialized_end = 242
+    _globals["_POSE"]._serialized_start = 244
+    _globals["_POSE"]._serialized_end = 332
+    _globals["_WRENCH"]._serialized_start = 335
+    _globals["_WRENCH"]._serialized_end = 467
+    _globals["_ARMSTATE"]._serialized_start = 470
+    _globals["_ARMSTATE"]._serialized_end = 780
+    _globals["_GRIPPERSTATE"]._serialized_start = 782
+    _globals["_GRIPPERSTATE"]._serialized_end = 887
+    _globals["_EVENT"]._serialized_start = 890
+    _globals["_EVENT"]._serialized_end = 1210
+    _globals["_EVENT_KIND"]._serialized_start = 1027
+    _globals["_EVENT_KIND"]._serialized_end = 1210
+    _globals["_TWISTCOMMAND"]._serialized_start = 1212
+    _globals["_TWISTCOMMAND"]._serialized_end = 1334
+    _globals["_STOPCOMMAND"]._serialized_start = 1336
+    _globals["_STOPCOMMAND"]._serialized_end = 1365
+    _globals["_REQUEST"]._serialized_start = 1367
+    _globals["_REQUEST"]._serialized_end = 1414
+    _globals["_REPLY"]._serialized_start = 1416
+    _globals["_REPLY"]._serialized_end = 1507
 # @@protoc_insertion_point(module_scope)

@@ -143,16 +143,18 @@ class Event(_message.Message):
     def __init__(self, header: _Optional[_Union[Header, _Mapping]] = ..., kind: _Optional[_Union[Event.Kind, str]] = ..., source: _Optional[str] = ..., message: _Optional[str] = ..., details_json: _Optional[str] = ...) -> None: ...
 
 class TwistCommand(_message.Message):
-    __slots__ = ("seq", "twist", "deadline_ms", "stamp")
+    __slots__ = ("seq", "twist", "deadline_ms", "stamp", "client")
     SEQ_FIELD_NUMBER: _ClassVar[int]
     TWIST_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_MS_FIELD_NUMBER: _ClassVar[int]
     STAMP_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
     seq: int
     twist: _containers.RepeatedScalarFieldContainer[float]
     deadline_ms: float
     stamp: _timestamp_pb2.Timestamp
-    def __init__(self, seq: _Optional[int] = ..., twist: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[float] = ..., stamp: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ...) -> None: ...
+    client: str
+    def __init__(self, seq: _Optional[int] = ..., twist: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[float] = ..., stamp: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., client: _Optional[str] = ...) -> None: ...
 
 class StopCommand(_message.Message):
     __slots__ = ("reason",)
@@ -169,13 +171,15 @@ class Request(_message.Message):
     def __init__(self, client: _Optional[str] = ..., payload_json: _Optional[str] = ...) -> None: ...
 
 class Reply(_message.Message):
-    __slots__ = ("ok", "error", "error_field", "payload_json")
+    __slots__ = ("ok", "error", "error_field", "payload_json", "data")
     OK_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_FIELD_NUMBER: _ClassVar[int]
     PAYLOAD_JSON_FIELD_NUMBER: _ClassVar[int]
+    DATA_FIELD_NUMBER: _ClassVar[int]
     ok: bool
     error: str
     error_field: str
     payload_json: str
-    def __init__(self, ok: _Optional[bool] = ..., error: _Optional[str] = ..., error_field: _Optional[str] = ..., payload_json: _Optional[str] = ...) -> None: ...
+    data: bytes
+    def __init__(self, ok: _Optional[bool] = ..., error: _Optional[str] = ..., error_field: _Optional[str] = ..., payload_json: _Optional[str] = ..., data: _Optional[bytes] = ...) -> None: ...

@@ -1,11 +1,11 @@
 """The known grasp every trial starts from: fingers closed on the knob, then a weld.
 
-A finger grasp alone slips 0.6–0.9 mm under 30 N (ENVIRONMENT.md) and lets the knob spin
+A finger grasp alone slips 0.6–0.9 mm under 30 N (docs/architecture.md) and lets the knob spin
 between the pads while the bolt turns, so the grasp is made rigid with a weld equality
 between the hand and the grasped body. It is activated only once both finger pads touch the
 knob, at the relative pose they hold it in. With the hand welded to a turning knob the
 end-effector orientation follows the knob: a controller must not hold orientation stiffly
-(ENVIRONMENT.md: an orientation hold fights the lift).
+(docs/architecture.md, Grasps: an orientation hold fights the lift).
 """
 
 from __future__ import annotations

@@ -4,8 +4,11 @@ published state and events are collected in lists."""
 from __future__ import annotations
 
 import itertools
+import time
 from collections import deque
 from dataclasses import dataclass, field
+
+import zenoh
 
 from controller.daemon.events import EventPublisher
 from controller.daemon.loop import ControlLoop
@@ -14,6 +17,7 @@ from controller.daemon.publishers import StatePublisher, WrenchPublisher
 from controller.daemon.recorder import Recordings
 from controller.daemon.safety import SafetyConfig, SafetyMonitor
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import encoding_of
 from controller.streams import Event, RobotState
 from drivers.arm import Arm
 from drivers.force_torque import ForceTorqueSensor
@@ -30,18 +34,22 @@ class _Payload:
 
 
 class _Sample:
-    def __init__(self, data: bytes) -> None:
+    def __init__(self, data: bytes, encoding: zenoh.Encoding | None) -> None:
         self.payload = _Payload(data)
+        self.encoding = encoding
 
 
 class FakeSubscription:
-    """``try_recv`` hands out what the test ``push``ed."""
+    """``try_recv`` hands out what the test ``push``ed, with the encoding of ``message``
+    unless the test names another."""
 
-    def __init__(self) -> None:
+    def __init__(self, message: type) -> None:
         self.queue: deque[_Sample] = deque()
+        self._encoding = encoding_of(message)
 
-    def push(self, data: bytes) -> None:
-        self.queue.append(_Sample(data))
+    def push(self, data: bytes, encoding: zenoh.Encoding | str | None = "default") -> None:
+        chosen = self._encoding if isinstance(encoding, str) else encoding
+        self.queue.append(_Sample(data, chosen))
 
     def try_recv(self) -> _Sample | None:
         return self.queue.popleft() if self.queue else None
@@ -59,12 +67,24 @@ class Collected:
 
 
 @dataclass
+class WallClock:
+    """The wall clock the loop judges command stamps by: it stands still unless a test
+    moves it, so a command's age is exactly what the test makes it."""
+
+    now_ns: int = field(default_factory=time.time_ns)
+
+    def __call__(self) -> int:
+        return self.now_ns
+
+
+@dataclass
 class Harness:
     loop: ControlLoop
     twists: FakeSubscription
     stops: FakeSubscription
     states: Collected
     event_log: Collected
+    wall: WallClock
 
     def step(self, ticks: int = 1) -> None:
         for _ in range(ticks):
@@ -88,8 +108,17 @@ class Harness:
     def last_state(self) -> RobotState:
         return RobotState.decode(self.states.messages[-1])
 
-    def twist(self, twist: list[float], seq: int, deadline_ms: float = 100.0) -> None:
-        msg = pb.TwistCommand(seq=seq, twist=twist, deadline_ms=deadline_ms)
+    def twist(
+        self,
+        twist: list[float],
+        seq: int,
+        deadline_ms: float = 100.0,
+        client: str = "test",
+        sent_ns: int | None = None,
+    ) -> None:
+        """Push a twist of ``client``, stamped now (or at wall time ``sent_ns``)."""
+        msg = pb.TwistCommand(seq=seq, twist=twist, deadline_ms=deadline_ms, client=client)
+        msg.stamp.FromNanoseconds(self.wall.now_ns if sent_ns is None else sent_ns)
         self.twists.push(msg.SerializeToString())
 
 
@@ -99,8 +128,8 @@ def make_loop(
     safety: SafetyConfig | None = None,
 ) -> Harness:
     """A started loop (holding) around connected devices."""
-    states, event_log = Collected(), Collected()
-    twists, stops = FakeSubscription(), FakeSubscription()
+    states, event_log, wall = Collected(), Collected(), WallClock()
+    twists, stops = FakeSubscription(pb.TwistCommand), FakeSubscription(pb.StopCommand)
     loop: ControlLoop
     events = EventPublisher(event_log.put, lambda: loop.now_s)
     loop = ControlLoop(
@@ -117,10 +146,11 @@ def make_loop(
         ("tether/test/cmd/twist", "tether/test/cmd/stop"),
         paced=False,
         default_deadline_s=0.1,
+        wall_clock_ns=wall,
     )
     loop.start()
     loop.step()
-    return Harness(loop, twists, stops, states, event_log)
+    return Harness(loop, twists, stops, states, event_log, wall)
 
 
 def world_name() -> str:

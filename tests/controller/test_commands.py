@@ -8,25 +8,72 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+import zenoh
 
 from controller.daemon.commands import CommandError, decode_stop, decode_twist
 from controller.daemon.requests import Fields, RequestError, decode_request
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import encoding_of
+
+TWIST = encoding_of(pb.TwistCommand)
+STOP = encoding_of(pb.StopCommand)
+REQUEST = encoding_of(pb.Request)
 
 
-def _twist(twist: list[float], deadline_ms: float = 0.0, seq: int = 3) -> bytes:
-    msg = pb.TwistCommand(seq=seq, twist=twist, deadline_ms=deadline_ms)
+def _twist(twist: list[float], deadline_ms: float = 0.0, seq: int = 3, client: str = "me") -> bytes:
+    msg = pb.TwistCommand(seq=seq, twist=twist, deadline_ms=deadline_ms, client=client)
     msg.stamp.FromNanoseconds(123_456_789_000)
     return msg.SerializeToString()
 
 
-def test_a_good_twist_decodes_with_its_deadline_and_stamp() -> None:
-    target = decode_twist(_twist([0.1, 0, 0, 0, 0, 0.2], 50.0), 0.5, 1.0)
-    assert target.seq == 3
+def test_a_good_twist_decodes_with_its_client_deadline_and_stamp() -> None:
+    target = decode_twist(_twist([0.1, 0, 0, 0, 0, 0.2], 50.0), TWIST, 0.5, 1.0)
+    assert target.client == "me" and target.seq == 3
     assert np.array_equal(target.twist, [0.1, 0, 0, 0, 0, 0.2])
     assert target.deadline_s == pytest.approx(0.05)
     assert target.stamp_ns == 123_456_789_000
-    assert decode_twist(_twist([0.0] * 6), 0.5, 1.0, 0.1).deadline_s == 0.1  # 0 = default
+    assert decode_twist(_twist([0.0] * 6), TWIST, 0.5, 1.0, 0.1).deadline_s == 0.1  # 0: default
+
+
+def test_a_huge_finite_twist_is_rejected_not_raised() -> None:
+    """1e308 passed the finiteness check, and squaring it raised OverflowError outside the
+    command checks: 20 of them in a second ended the daemon's loop."""
+    for value in (1e308, -1e308, 1e200):
+        with pytest.raises(CommandError) as error:
+            decode_twist(_twist([value, value, 0, 0, 0, 0]), TWIST, 0.5, 1.0)
+        assert error.value.field == "twist[0:3]"
+        with pytest.raises(CommandError) as error:
+            decode_twist(_twist([0, 0, 0, 0, 0, value]), TWIST, 0.5, 1.0)
+        assert error.value.field == "twist[3:6]"
+
+
+def test_a_request_put_on_cmd_twist_is_not_a_twist() -> None:
+    """A Request whose JSON is 48 bytes long parses as six packed doubles of a TwistCommand:
+    its type is checked by the encoding, and by the fields the schema does not know."""
+    request = pb.Request(client="abc", payload_json="x" * 48).SerializeToString()
+    with pytest.raises(CommandError) as by_encoding:
+        decode_twist(request, REQUEST, 0.5, 1.0)
+    assert by_encoding.value.field == "encoding" and "tether.v1.Request" in str(by_encoding.value)
+    with pytest.raises(CommandError) as by_fields:
+        decode_twist(request, TWIST, 0.5, 1.0)  # even when it lies about its type
+    assert by_fields.value.field == "#1"
+
+
+@pytest.mark.parametrize(
+    ("encoding", "reason"),
+    [
+        (None, "none"),
+        (zenoh.Encoding("zenoh/bytes"), "zenoh/bytes"),
+        (zenoh.Encoding("application/protobuf;tether.v2.TwistCommand"), "tether.v2 is not"),
+        (zenoh.Encoding("application/json"), "application/json"),
+    ],
+)
+def test_a_payload_with_another_encoding_is_named(
+    encoding: zenoh.Encoding | None, reason: str
+) -> None:
+    with pytest.raises(CommandError, match=reason) as error:
+        decode_twist(_twist([0.0] * 6), encoding, 0.5, 1.0)
+    assert error.value.field == "encoding"
 
 
 @pytest.mark.parametrize(
@@ -42,21 +89,28 @@ def test_a_good_twist_decodes_with_its_deadline_and_stamp() -> None:
         (_twist([0.0] * 6, -1.0), "deadline_ms"),
         (_twist([0.0] * 6, 1001.0), "deadline_ms"),
         (_twist([0.0] * 6, math.nan), "deadline_ms"),
+        (_twist([0.0] * 6, seq=0), "seq"),
+        (_twist([0.0] * 6, client=""), "client"),
+        (_twist([0.0] * 6, client="a b"), "client"),
+        (pb.TwistCommand(seq=1, twist=[0.0] * 6, client="me").SerializeToString(), "stamp"),
+        (_twist([0.0] * 6) + b"\x78\x01", "#15"),
     ],
 )
 def test_bad_twists_name_their_field(payload: bytes, field: str) -> None:
     with pytest.raises(CommandError) as error:
-        decode_twist(payload, 0.5, 1.0)
+        decode_twist(payload, TWIST, 0.5, 1.0)
     assert error.value.field == field
 
 
 def test_stop_reasons_decode_and_garbage_is_named() -> None:
-    assert decode_stop(pb.StopCommand(reason="done").SerializeToString()) == "done"
-    assert decode_stop(b"") == ""
+    assert decode_stop(pb.StopCommand(reason="done").SerializeToString(), STOP) == "done"
+    assert decode_stop(b"", STOP) == ""
     with pytest.raises(CommandError, match="payload"):
-        decode_stop(b"\xff\xfe")
+        decode_stop(b"\xff\xfe", STOP)
     with pytest.raises(CommandError, match="reason"):
-        decode_stop(pb.StopCommand(reason="x" * 501).SerializeToString())
+        decode_stop(pb.StopCommand(reason="x" * 501).SerializeToString(), STOP)
+    with pytest.raises(CommandError, match="encoding"):
+        decode_stop(b"", TWIST)
 
 
 def _request(fields: object) -> bytes:
@@ -64,16 +118,32 @@ def _request(fields: object) -> bytes:
 
 
 def test_requests_decode_to_their_client_and_fields() -> None:
-    assert decode_request(_request({"a": 1})) == ("me", {"a": 1})
-    assert decode_request(b"") == ("", {})
-    for payload, field in [
-        (b"\xff\xfe", "payload"),
-        (pb.Request(payload_json="[1, 2]").SerializeToString(), "payload_json"),
-        (pb.Request(payload_json="{").SerializeToString(), "payload_json"),
+    assert decode_request(_request({"a": 1}), REQUEST) == ("me", {"a": 1})
+    assert decode_request(_request({}), REQUEST) == ("me", {})
+    for payload, encoding, field in [
+        (b"\xff\xfe", REQUEST, "payload"),
+        (pb.Request(payload_json="[1, 2]").SerializeToString(), REQUEST, "payload_json"),
+        (pb.Request(payload_json="{").SerializeToString(), REQUEST, "payload_json"),
+        (_request({}), TWIST, "encoding"),
+        (_request({}), None, "encoding"),
     ]:
         with pytest.raises(RequestError) as error:
-            decode_request(payload)
+            decode_request(payload, encoding)
         assert error.value.field == field
+
+
+def test_an_empty_or_cut_request_is_no_request() -> None:
+    """Random, truncated or empty payloads parsed as a valid empty Request, and services with
+    only optional fields ran on them (world resets, F/T re-tares, stops)."""
+    whole = _request({"seed": 3})
+    cut_after_client = whole[: 2 + len("me")]  # the client field, then nothing
+    for payload in (b"", cut_after_client, pb.Request(client="me").SerializeToString()):
+        with pytest.raises(RequestError) as error:
+            decode_request(payload, REQUEST)
+        assert error.value.field == "payload_json"
+    for cut in range(len(cut_after_client) + 1, len(whole)):
+        with pytest.raises(RequestError):
+            decode_request(whole[:cut], REQUEST)
 
 
 def test_fields_check_types_ranges_and_unknown_names() -> None:

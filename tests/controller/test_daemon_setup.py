@@ -25,6 +25,7 @@ def test_by_default_the_daemon_listens_and_clients_connect_on_loopback(
     assert _get(daemon, "mode") == "peer"
     assert _get(daemon, "listen/endpoints") == [DEFAULT_ENDPOINT]
     assert _get(client, "connect/endpoints") == [DEFAULT_ENDPOINT]
+    assert _get(client, "listen/endpoints") == []  # a client listened on every interface
     for config in (daemon, client):
         assert _get(config, "scouting/multicast/enabled") is False
         assert _get(config, "scouting/gossip/enabled") is False
@@ -46,8 +47,36 @@ def test_flags_and_files_move_the_endpoints(
     from_file = TransportConfig.from_args(path).zenoh_config("client")
     assert _get(from_file, "mode") == "client"
     assert _get(from_file, "connect/endpoints") == ["tcp/10.0.0.1:7447"]
-    with pytest.raises(ValueError, match="not a file"):
+    with pytest.raises(ValueError, match=r"cannot read .*missing\.json5"):
         TransportConfig.from_args(tmp_path / "missing.json5")
+    broken = tmp_path / "broken.json5"
+    broken.write_text("{mode: ")
+    with pytest.raises(ValueError, match=r"broken\.json5 is not JSON5"):
+        TransportConfig.from_args(broken)
+
+
+@pytest.mark.parametrize("role", ["daemon", "client"])
+def test_a_config_file_keeps_the_safe_defaults_where_it_is_silent(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, role: str
+) -> None:
+    """A file that only sets, say, the connect endpoints used to bring zenoh's own defaults
+    for everything else: multicast scouting on and listening on every interface."""
+    monkeypatch.delenv(ENDPOINT_ENV, raising=False)
+    path = tmp_path / "zenoh.json5"
+    path.write_text('{connect: {endpoints: ["tcp/10.0.0.1:7447"]}}')
+    config = TransportConfig.from_args(path).zenoh_config(role)
+    assert _get(config, "mode") == "peer"
+    assert _get(config, "scouting/multicast/enabled") is False
+    assert _get(config, "scouting/gossip/enabled") is False
+    assert _get(config, "listen/endpoints") == ([DEFAULT_ENDPOINT] if role == "daemon" else [])
+    assert _get(config, "connect/endpoints") == ["tcp/10.0.0.1:7447"]
+    # What the file says holds; the flag, when given, wins over the file.
+    path.write_text("{scouting: {multicast: {enabled: true}}, listen: {endpoints: []}}")
+    said = TransportConfig.from_args(path).zenoh_config(role)
+    assert _get(said, "scouting/multicast/enabled") is True
+    assert _get(said, "listen/endpoints") == []
+    overridden = TransportConfig.from_args(path, multicast_scouting=False).zenoh_config(role)
+    assert _get(overridden, "scouting/multicast/enabled") is False
 
 
 def test_daemon_configs_are_validated() -> None:

@@ -1,17 +1,26 @@
-"""The recorder's queue is bounded: it drops and counts, never grows; its files are whole."""
+"""The recorder's queue is bounded: it drops and counts, never grows; its files are whole,
+and a recorder killed mid-file leaves all but its last flush period on disk."""
 
 from __future__ import annotations
 
+import io
+import struct
 import threading
+import time
 from pathlib import Path
+from typing import Any
 
 import pytest
+import zstandard
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Message, Metadata
+from mcap.stream_reader import StreamReader
 
 from controller.daemon import recorder as recorder_module
 from controller.daemon.recorder import QueuedRecorder, Recordings
 from controller.protocol import tether_pb2 as pb
-from controller.recording import read_messages
+from controller.recording import McapRecorder, read_messages
 
 CHANNELS = {"t/state": pb.ArmState, "t/events": pb.Event}
 
@@ -76,3 +85,71 @@ def test_recordings_are_offered_every_message_and_stop_by_path(tmp_path: Path) -
     summary = recordings.stop()
     assert summary.counts["t/events"] == 1
     assert not recordings.active
+
+
+def surviving(path: Path) -> list[Any]:
+    """The records a recorder killed now would leave: the file's bytes as they are, read by
+    the mcap library's stream reader up to where they stop making sense."""
+    records = []
+    try:
+        for record in StreamReader(io.BytesIO(path.read_bytes())).records:
+            records.append(record)
+    except (McapError, zstandard.ZstdError, struct.error, ValueError):
+        pass  # the cut
+    return records
+
+
+def test_the_start_metadata_is_on_disk_before_any_message(tmp_path: Path) -> None:
+    rec = QueuedRecorder(tmp_path / "m.mcap", CHANNELS, {"tether.demo": {"scene": "empty"}})
+    try:
+        found = [r for r in surviving(tmp_path / "m.mcap") if isinstance(r, Metadata)]
+        assert [(r.name, r.metadata) for r in found] == [("tether.demo", {"scene": "empty"})]
+    finally:
+        rec.close()
+
+
+def test_a_killed_recorder_leaves_everything_but_its_last_second(tmp_path: Path) -> None:
+    path = tmp_path / "k.mcap"
+    rec = QueuedRecorder(path, CHANNELS)
+    offered_s: list[float] = []
+    try:
+        began = time.monotonic()
+        while time.monotonic() - began < 1.6:
+            data = pb.ArmState(q=[float(len(offered_s))] * 7).SerializeToString()
+            assert rec.offer("t/state", data, len(offered_s))
+            offered_s.append(time.monotonic())
+            time.sleep(0.002)
+        killed_s = time.monotonic()
+        messages = [r for r in surviving(path) if isinstance(r, Message)]
+    finally:
+        rec.close()
+    # In order, none missing, and everything offered up to a second ago on disk.
+    assert [m.log_time for m in messages] == list(range(len(messages)))
+    assert len(messages) >= sum(t < killed_s - 1.0 for t in offered_s) > 0
+
+
+def test_a_quiet_recording_is_flushed_too(tmp_path: Path) -> None:
+    rec = QueuedRecorder(tmp_path / "q.mcap", CHANNELS)
+    try:
+        for i in range(3):
+            assert rec.offer("t/events", pb.Event(message=str(i)).SerializeToString(), i)
+        deadline = time.monotonic() + 1.0
+        while len([r for r in surviving(tmp_path / "q.mcap") if isinstance(r, Message)]) < 3:
+            assert time.monotonic() < deadline, "3 messages, then silence: not on disk in 1 s"
+            time.sleep(0.02)
+    finally:
+        rec.close()
+
+
+def test_flush_writes_every_message_so_far(tmp_path: Path) -> None:
+    """McapRecorder.flush is the mcap Writer's public ``flush``: it ends the chunk and flushes
+    the stream (pinned here: the recorder relies on it)."""
+    rec = McapRecorder(tmp_path / "f.mcap", CHANNELS, flush_period_s=3600.0)
+    for i in range(3):
+        rec.write("t/state", pb.ArmState(q=[float(i)] * 7), i)
+    assert not [r for r in surviving(tmp_path / "f.mcap") if isinstance(r, Message)]
+    rec.flush()
+    flushed = [r.log_time for r in surviving(tmp_path / "f.mcap") if isinstance(r, Message)]
+    assert flushed == [0, 1, 2]
+    rec.close()
+    assert [m.log_time_ns for m in read_messages(tmp_path / "f.mcap")] == [0, 1, 2]

@@ -19,7 +19,7 @@ def test_the_hold_begins_on_the_first_tick_at_or_after_the_deadline(
     dt = 0.001
     watchdog = CommandWatchdog()
     arrival = 10 * dt + offset_s
-    watchdog.accept(7, arrival, deadline_ticks * dt)
+    watchdog.accept("a", 7, arrival, deadline_ticks * dt)
     tick = 10
     while True:
         tick += 1
@@ -28,32 +28,52 @@ def test_the_hold_begins_on_the_first_tick_at_or_after_the_deadline(
             break
     assert expiry.previous_tick_s < expiry.deadline_s <= expiry.tripped_s
     assert 0.0 <= expiry.late_s < dt
-    assert expiry.last_seq == 7
+    assert expiry.last_seq == 7 and expiry.client == "a"
     assert watchdog.check((tick + 1) * dt) is None  # fires once
 
 
 def test_a_fresh_command_extends_the_deadline() -> None:
     watchdog = CommandWatchdog()
-    watchdog.accept(1, 0.0, 0.1)
+    watchdog.accept("a", 1, 0.0, 0.1)
     assert watchdog.check(0.05) is None
-    watchdog.accept(2, 0.05, 0.1)
+    watchdog.accept("a", 2, 0.05, 0.1)
     assert watchdog.check(0.12) is None
     assert watchdog.check(0.151) is not None
 
 
-def test_older_commands_are_stale_in_a_live_stream_but_start_a_new_one_after_expiry() -> None:
+def test_older_commands_are_refused_in_a_live_stream_but_start_a_new_one_after_expiry() -> None:
     watchdog = CommandWatchdog()
-    watchdog.accept(100, 0.0, 0.1)
-    assert watchdog.is_stale(99, 0.01)
-    assert watchdog.is_stale(100, 0.01)
-    assert not watchdog.is_stale(101, 0.01)
+    watchdog.accept("a", 100, 0.0, 0.1)
+    assert watchdog.refusal("a", 99, 0.01) == ("seq", "99 is not after 100, the stream's last")
+    assert watchdog.refusal("a", 100, 0.01) is not None
+    assert watchdog.refusal("a", 101, 0.01) is None
     assert watchdog.check(0.2) is not None
-    assert not watchdog.is_stale(1, 0.2)  # a restarted client counts from 1 again
+    assert watchdog.refusal("a", 1, 0.2) is None  # a restarted client counts from 1 again
+
+
+def test_a_live_stream_belongs_to_its_client_whatever_the_others_seq() -> None:
+    """A second client cannot take the arm by sending a huge sequence number, nor starve the
+    first by sending the largest one (both worked with one counter for all clients)."""
+    watchdog = CommandWatchdog()
+    watchdog.accept("first", 5, 0.0, 0.1)
+    for seq in (10**12, 2**64 - 1):
+        field, reason = watchdog.refusal("second", seq, 0.05) or ("", "")
+        assert field == "client" and "controlled by first" in reason
+    assert watchdog.refusal("first", 6, 0.05) is None
+    watchdog.accept("first", 6, 0.05, 0.1)
+    assert watchdog.check(0.16) is not None  # first's stream lapses: anyone may start one
+    assert watchdog.refusal("second", 1, 0.16) is None
+
+
+def test_a_watchdog_armed_for_anyone_takes_the_first_client() -> None:
+    watchdog = CommandWatchdog()
+    watchdog.accept("", 0, 0.0, 0.1)  # twist mode requested, nothing streamed yet
+    assert watchdog.refusal("whoever", 1, 0.01) is None
 
 
 def test_a_disarmed_watchdog_never_fires() -> None:
     watchdog = CommandWatchdog()
     assert watchdog.check(1.0) is None
-    watchdog.accept(1, 0.0, 0.01)
+    watchdog.accept("a", 1, 0.0, 0.01)
     watchdog.disarm()
     assert watchdog.check(1.0) is None

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
+import zenoh
 from numpy.typing import NDArray
 
 from controller.client import TetherClient
@@ -20,14 +22,22 @@ from tether.daemon_process import DaemonProcess
 DAEMON_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
 
 
-@pytest.fixture(scope="session")
-def daemon() -> Iterator[DaemonProcess]:
-    process = DaemonProcess(DAEMON_ARGS).start()
+@pytest.fixture(scope="package")
+def record_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The shared daemon's recordings folder."""
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="package")
+def daemon(record_dir: Path) -> Iterator[DaemonProcess]:
+    """One daemon for the integration tests, stopped after them: its real-time loop takes a
+    core, which the tests of other packages (franky-sim's, say) need."""
+    process = DaemonProcess([*DAEMON_ARGS, "--record-dir", str(record_dir)]).start()
     yield process
     process.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def client(daemon: DaemonProcess) -> Iterator[TetherClient]:
     with TetherClient(transport=daemon.transport, name="pytest") as c:
         yield c
@@ -71,12 +81,14 @@ def put_until_event(
     payload: bytes,
     match: Callable[[Event], bool],
     tries: int = 5,
+    encoding: zenoh.Encoding | None = None,
 ) -> Event:
-    """Put ``payload`` on ``key`` until an event matching ``match`` comes back. A fresh
-    events subscription may reach the daemon after the first put on a loaded host; each
-    copy of a bad command is rejected alike, so sending it again changes nothing else."""
+    """Put ``payload`` (with ``encoding``) on ``key`` until an event matching ``match`` comes
+    back. A fresh events subscription may reach the daemon after the first put on a loaded
+    host; each copy of a bad command is rejected alike, so sending it again changes nothing
+    else."""
     for _ in range(tries):
-        client.session.put(key, payload)
+        client.session.put(key, payload, encoding=encoding)
         try:
             return wait_event(events, match, 1.0)
         except AssertionError:

@@ -17,11 +17,14 @@ from tether.daemon_process import DaemonProcess
 def test_a_signal_holds_the_robot_closes_recordings_and_exits_cleanly(
     sig: int, tmp_path: Path
 ) -> None:
-    daemon = DaemonProcess(["--no-camera", "--pace", "realtime"]).start()
+    daemon = DaemonProcess(
+        ["--no-camera", "--pace", "realtime", "--record-dir", str(tmp_path)]
+    ).start()
+    path = tmp_path / "open.mcap"
     try:
         with TetherClient(transport=daemon.transport) as client:
             with client.events() as events:
-                path = client.start_recording(str(tmp_path / "open.mcap"))
+                client.start_recording(path.name)
                 client.state()
                 assert daemon.stop(sig) == 0
                 shutdown_events = events.drain()

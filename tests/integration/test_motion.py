@@ -32,7 +32,8 @@ def test_the_watchdog_holds_within_one_tick_after_the_deadline(robot: TetherClie
         time.sleep(0.05)
         trace = [(s.time_s, s.mode) for s in states.drain()]
     d = event.details
-    assert d["deadline_s"] - d["received_s"] == pytest.approx(0.100, abs=1e-9)
+    # The deadline counts from the last twist's stamp: 100 ms less the time it took to arrive.
+    assert 0.080 < d["deadline_s"] - d["received_s"] <= 0.100 + 1e-9
     # The hold began on the first tick at or after the deadline: within one tick of it.
     assert d["previous_tick_s"] < d["deadline_s"] <= d["tripped_s"]
     assert d["tripped_s"] - d["deadline_s"] < 0.001 + 1e-9
@@ -127,6 +128,7 @@ def test_info_and_the_sim_services_answer(robot: TetherClient) -> None:
     assert "pytest" in info["clients"]
     truth = robot.sim_ground_truth()
     assert truth["scene"] == "empty" and truth["time_s"] > 0
+    time.sleep(0.3)  # the fixture's reset was just now: let the clock run past the next one's
     before = robot.state().time_s
     robot.sim_reset(seed=1)
     assert robot.state().time_s < before  # the sim clock started over

@@ -13,6 +13,7 @@ import pytest
 from mcap.reader import make_reader
 
 from controller.client import RequestRejectedError, TetherClient
+from controller.daemon.recorder import MAX_RECORDINGS
 from controller.protocol.topics import TOPIC_TYPES
 from controller.recording import read_messages, read_metadata
 from tests.integration.conftest import stream_twist
@@ -27,17 +28,18 @@ def _channels(path: Path) -> dict[str, str]:
 
 
 def test_a_daemon_recording_has_every_channel_with_its_schema(
-    robot: TetherClient, tmp_path: Path
+    robot: TetherClient, record_dir: Path, tmp_path: Path
 ) -> None:
-    path = tmp_path / "all.mcap"
     topics = list(TOPIC_TYPES)
-    recorded = robot.start_recording(str(path), topics, {"test": {"case": "all"}})
-    assert Path(recorded) == path
+    assert robot.start_recording("all.mcap", topics, {"test": {"case": "all"}}) == "all.mcap"
     stream_twist(robot, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0], seconds=0.2)
     robot.stop("end of test")
     time.sleep(0.5)  # the camera runs at 5 Hz here
-    summary = robot.stop_recording(str(path))
+    summary = robot.stop_recording("all.mcap")
     assert summary["dropped"] == 0
+    assert Path(summary["path"]) == record_dir / "all.mcap"
+    path = robot.fetch_recording("all.mcap", tmp_path / "fetched" / "all.mcap")
+    assert path.read_bytes() == (record_dir / "all.mcap").read_bytes()
     prefix = robot.keys.prefix
     expected = {f"{prefix}/{t}": cls.DESCRIPTOR.full_name for t, cls in TOPIC_TYPES.items()}
     assert _channels(path) == expected
@@ -67,19 +69,86 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
     assert metadata["tether.recording"]["scene"] == "empty"
 
 
-def test_recording_requests_are_checked(robot: TetherClient, tmp_path: Path) -> None:
+def test_recording_requests_are_checked(robot: TetherClient, record_dir: Path) -> None:
     with pytest.raises(RequestRejectedError) as bad_topic:
-        robot.start_recording(str(tmp_path / "x.mcap"), ["no/such/topic"])
+        robot.start_recording("x.mcap", ["no/such/topic"])
     assert bad_topic.value.field == "topics"
     with pytest.raises(RequestRejectedError) as bad_suffix:
-        robot.start_recording(str(tmp_path / "x.txt"))
-    assert bad_suffix.value.field == "path"
+        robot.start_recording("x.txt")
+    assert bad_suffix.value.field == "name"
     with pytest.raises(RequestRejectedError, match="not recording"):
-        robot.stop_recording(str(tmp_path / "never.mcap"))
-    existing = tmp_path / "exists.mcap"
-    existing.write_bytes(b"")
+        robot.stop_recording("never.mcap")
+    (record_dir / "exists.mcap").write_bytes(b"")
     with pytest.raises(RequestRejectedError, match="exists"):
-        robot.start_recording(str(existing))
+        robot.start_recording("exists.mcap")
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "/tmp/owned.mcap",
+        "../owned.mcap",
+        "sub/dir/owned.mcap",
+        "..mcap",
+        ".hidden.mcap",
+        "~/owned.mcap",
+        "a" * 300 + ".mcap",
+    ],
+)
+def test_a_recording_takes_a_name_in_its_folder_never_a_path(
+    robot: TetherClient, record_dir: Path, name: str
+) -> None:
+    """record/start wrote any .mcap path as root: '../', absolute paths, new folders, and
+    overwrites with overwrite=true."""
+    before = set(record_dir.parent.rglob("*"))
+    with pytest.raises(RequestRejectedError) as refused:
+        robot.start_recording(name, overwrite=True)
+    assert refused.value.field == "name"
+    assert set(record_dir.parent.rglob("*")) == before
+    assert not Path("/tmp/owned.mcap").exists()
+
+
+def test_a_symlink_does_not_lead_a_recording_out_of_its_folder(
+    robot: TetherClient, record_dir: Path, tmp_path: Path
+) -> None:
+    target = tmp_path / "precious.mcap"
+    target.write_bytes(b"keep me")
+    (record_dir / "link.mcap").symlink_to(target)
+    with pytest.raises(RequestRejectedError, match="out of the recordings folder"):
+        robot.start_recording("link.mcap", overwrite=True)
+    assert target.read_bytes() == b"keep me"
+
+
+def test_recordings_are_capped(robot: TetherClient) -> None:
+    """Nine recordings ran at once; each costs a thread, a queue and a file."""
+    names = [f"cap-{i}.mcap" for i in range(MAX_RECORDINGS)]
+    try:
+        for name in names:
+            robot.start_recording(name, ["events"])
+        with pytest.raises(RequestRejectedError, match=f"{MAX_RECORDINGS} recordings"):
+            robot.start_recording("one-too-many.mcap", ["events"])
+    finally:
+        for name in names:
+            try:
+                robot.stop_recording(name)
+            except RequestRejectedError:
+                pass
+    assert robot.request("record/status")["recordings"] == []
+
+
+def test_fetch_names_a_finished_recording(robot: TetherClient, tmp_path: Path) -> None:
+    robot.start_recording("running.mcap", ["events"])
+    try:
+        with pytest.raises(RequestRejectedError, match="still being recorded"):
+            robot.fetch_recording("running.mcap", tmp_path / "x.mcap")
+    finally:
+        robot.stop_recording("running.mcap")
+    with pytest.raises(RequestRejectedError, match="no recording"):
+        robot.fetch_recording("absent.mcap", tmp_path / "x.mcap")
+    with pytest.raises(RequestRejectedError) as outside:
+        robot.fetch_recording("../etc.mcap", tmp_path / "x.mcap")
+    assert outside.value.field == "name"
+    assert not (tmp_path / "x.mcap").exists()
 
 
 def test_tether_record_writes_the_named_topics(daemon: DaemonProcess, tmp_path: Path) -> None:

@@ -15,6 +15,7 @@ import zenoh
 
 from controller.client import DaemonNotFoundError, RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import encoding_of
 from controller.transport import TransportConfig
 from tests.integration.conftest import (
     put_until_event,
@@ -26,6 +27,8 @@ from tests.integration.conftest import (
 from tether.daemon_process import DaemonProcess, free_endpoint
 
 GARBAGE = [b"\xff\xfe\xfd garbage", b"\x0a\xff\xff\xff\xff\x0f", b"", b'{"mode": "hold"}']
+TWIST = encoding_of(pb.TwistCommand)
+STOP = encoding_of(pb.StopCommand)
 SERVICES = [
     "info",
     "stats",
@@ -67,9 +70,10 @@ def test_malformed_commands_are_rejected_and_the_loop_keeps_running(
             robot.keys.cmd_twist,
             payload,
             lambda e: e.kind == "REJECTED" and e.source == "cmd/twist",
+            encoding=TWIST,
         )
-        assert event.details["field"] in ("payload", "twist", "mode")
-        robot.session.put(robot.keys.cmd_stop, b"\xff\xfe garbage \x80")
+        assert event.details["field"] in ("payload", "client", "#1", "#7", "#15")
+        robot.session.put(robot.keys.cmd_stop, b"\xff\xfe garbage \x80", encoding=STOP)
         wait_event(events, lambda e: e.kind == "REJECTED" and e.source == "cmd/stop")
     assert robot.state().mode == "hold"  # a garbled stop still stops
     _alive_and_controlling(robot, daemon)
@@ -83,6 +87,12 @@ def test_malformed_queries_get_an_error_reply_and_the_loop_keeps_running(
         with pytest.raises(RequestRejectedError) as garbled:
             robot.request_raw(service, b"\xff\xfe\xfd not a request")
         assert garbled.value.field == "payload"
+        with pytest.raises(RequestRejectedError) as untyped:
+            robot.request_raw(service, b"", encoding=zenoh.Encoding("zenoh/bytes"))
+        assert untyped.value.field == "encoding"
+        with pytest.raises(RequestRejectedError) as empty:
+            robot.request_raw(service, b"")
+        assert empty.value.field == "payload_json"
         not_json = pb.Request(client="t", payload_json="{not json").SerializeToString()
         with pytest.raises(RequestRejectedError) as bad_json:
             robot.request_raw(service, not_json)
@@ -113,13 +123,15 @@ def test_bad_twists_are_rejected_and_nothing_moves(
 ) -> None:
     before = settle(robot).position_m
     with robot.events() as events:
-        msg = pb.TwistCommand(seq=1, twist=twist, deadline_ms=deadline_ms)
+        msg = pb.TwistCommand(seq=1, twist=twist, deadline_ms=deadline_ms, client="outsider")
+        msg.stamp.FromNanoseconds(time.time_ns())
         event = put_until_event(
             robot,
             events,
             robot.keys.cmd_twist,
             msg.SerializeToString(),
             lambda e: e.kind == "REJECTED" and e.source == "cmd/twist",
+            encoding=TWIST,
         )
     assert event.details["field"] == field
     time.sleep(0.1)
@@ -184,7 +196,7 @@ def test_a_flood_of_garbage_neither_stalls_the_loop_nor_floods_events(
     robot: TetherClient, daemon: DaemonProcess
 ) -> None:
     with robot.events() as events:
-        publisher = robot.session.declare_publisher(robot.keys.cmd_twist)
+        publisher = robot.session.declare_publisher(robot.keys.cmd_twist, encoding=TWIST)
         for _ in range(5000):
             publisher.put(b"\xff\xfe\xfd")
         publisher.undeclare()
@@ -247,8 +259,30 @@ def test_a_client_without_a_daemon_gets_a_clear_error() -> None:
 
 
 def test_replies_are_protobuf_even_for_a_raw_zenoh_query(client: TetherClient) -> None:
-    replies = list(client.session.get(client.keys.srv("info"), timeout=5.0))
+    request = pb.Request(client="raw", payload_json="{}").SerializeToString()
+    replies = list(
+        client.session.get(
+            client.keys.srv("info"), payload=request, encoding=encoding_of(pb.Request), timeout=5.0
+        )
+    )
     assert len(replies) == 1 and replies[0].ok is not None
+    assert replies[0].ok.encoding == encoding_of(pb.Reply)
     answer = pb.Reply.FromString(replies[0].ok.payload.to_bytes())
     assert answer.ok and "robot" in answer.payload_json
     assert isinstance(replies[0].ok.key_expr, zenoh.KeyExpr)
+    bare = list(client.session.get(client.keys.srv("info"), timeout=5.0))  # no payload at all
+    assert len(bare) == 1 and bare[0].ok is not None
+    refusal = pb.Reply.FromString(bare[0].ok.payload.to_bytes())
+    assert not refusal.ok and refusal.error_field == "encoding"
+
+
+@pytest.mark.parametrize("key", ["srv/skill/*", "srv/**", "srv/re$*", "srv"])
+def test_a_wildcard_query_gets_an_error_reply(client: TetherClient, key: str) -> None:
+    """An error replied on srv/error did not match a wildcard query such as srv/skill/*, so
+    that query got no reply at all."""
+    replies = list(client.session.get(f"{client.keys.prefix}/{key}", timeout=5.0))
+    assert len(replies) == 1
+    error = replies[0].err
+    assert error is not None and error.encoding == encoding_of(pb.Reply)
+    answer = pb.Reply.FromString(error.payload.to_bytes())
+    assert not answer.ok and answer.error_field == "key" and "not a service key" in answer.error

@@ -63,7 +63,10 @@ def run_loop_bench(
             check=True,
         ).stdout
     )
-    with tempfile.TemporaryDirectory() as tmp, DaemonProcess(args) as daemon:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        DaemonProcess([*args, "--record-dir", tmp]) as daemon,
+    ):
         slow = None
         if slow_subscriber:
             slow = subprocess.Popen(
@@ -78,7 +81,7 @@ def run_loop_bench(
                 states = client.subscribe_state(capacity=200)
                 path = Path(tmp) / "bench.mcap"
                 if record:
-                    client.start_recording(str(path))
+                    client.start_recording(path.name)
                 time.sleep(1.0)  # warm up: first ticks, first subscribers
                 client.stats(reset=True)
                 received0 = states.received
@@ -91,7 +94,7 @@ def run_loop_bench(
                 report = client.stats()
                 received = states.received - received0
                 states.close()
-                recording = client.stop_recording(str(path)) if record else None
+                recording = client.stop_recording(path.name) if record else None
                 file_mb = path.stat().st_size / 2**20 if record else 0.0
                 info = client.info()
         finally:

@@ -26,7 +26,10 @@ def add_transport_arguments(parser: argparse.ArgumentParser) -> None:
         "--connect", action="append", metavar="ENDPOINT", help="endpoint to connect to (repeatable)"
     )
     group.add_argument(
-        "--multicast-scouting", action="store_true", help="discover peers by UDP multicast"
+        "--multicast-scouting",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="discover peers by UDP multicast (default: as --zenoh-config says, else off)",
     )
 
 
@@ -56,7 +59,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--workspace", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", help="TCP workspace box [m]"
     )
     parser.add_argument("--deadline-ms", type=float, default=100.0, help="default twist deadline")
-    parser.add_argument("--record-dir", type=Path, default=Path.cwd(), help="for relative paths")
+    parser.add_argument(
+        "--record-dir",
+        type=Path,
+        default=None,
+        help="the recordings folder: requests name files in it "
+        "(default: ~/.local/share/tether/recordings)",
+    )
     parser.add_argument(
         "--realtime-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: off)"
     )
@@ -104,7 +113,7 @@ def build_config(args: argparse.Namespace) -> DaemonConfig:
         state_decimation=args.state_decimation,
         wrench_decimation=args.wrench_decimation,
         default_deadline_s=args.deadline_ms * 1e-3,
-        record_dir=args.record_dir.resolve(),
+        **({} if args.record_dir is None else {"record_dir": args.record_dir.resolve()}),
         realtime_priority=args.realtime_priority,
         switch_interval_s=args.switch_interval_us * 1e-6,
     )

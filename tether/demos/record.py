@@ -81,9 +81,10 @@ def record_demo(
 ) -> DemoSummary:
     """Record one demonstration of ``scene`` by the ``teacher`` style into ``out``.
 
-    Without ``client`` a daemon is started for the scene and stopped afterwards. Without a
-    seed one is drawn (and recorded in the metadata), so every recording can be reproduced
-    and unseeded ones differ."""
+    Without ``client`` a daemon is started for the scene (recording into ``out``'s folder)
+    and stopped afterwards; with one, the daemon records into its own folder and the file is
+    fetched to ``out``. Without a seed one is drawn (and recorded in the metadata), so every
+    recording can be reproduced and unseeded ones differ."""
     load_spec(scene)  # a clear error before any daemon starts: the scene must have a mechanism
     seed = secrets.randbits(31) if seed is None else int(seed)
     out = Path(out).resolve()
@@ -92,7 +93,11 @@ def record_demo(
     daemon = None
     if client is None:
         daemon = DaemonProcess(
-            ["--scene", str(scene), "--seed", str(seed), "--robot", robot, *DAEMON_ARGS]
+            [
+                *("--scene", str(scene), "--seed", str(seed), "--robot", robot),
+                *("--record-dir", str(out.parent)),
+                *DAEMON_ARGS,
+            ]
         ).start()
         own = TetherClient(robot=robot, transport=daemon.transport, name=f"demo-record-{seed}")
     else:
@@ -113,21 +118,8 @@ def record_demo(
             "mujoco_version": mujoco.__version__,
             "python_version": platform.python_version(),
         }
-        started = demo_client.sim_demonstrate(teacher, str(out), seed, TOPICS, overwrite=True)
-        told, done_at = 0, None
-        while done_at is None:
-            status = demo_client.sim_demonstrator()
-            events = status.get("events", [])
-            for event in events[told:]:
-                if progress is not None:
-                    progress(f"{float(event['time_s']):6.2f} s  {event['message']}")
-            told = len(events)
-            if status.get("done") and events:
-                done_at = float(events[-1]["time_s"])  # the demonstrator's last word
-            elif _sim_time(demo_client) > max_duration_s:
-                done_at = _sim_time(demo_client)
-            else:
-                time.sleep(0.02)
+        started = demo_client.sim_demonstrate(teacher, out.name, seed, TOPICS, overwrite=True)
+        done_at = _wait_for_the_demonstrator(demo_client, max_duration_s, progress)
         # End on the device clock, a fixed tail after the demonstrator let go or gave up:
         # a seeded recording then holds the very same samples every time.
         duration = done_at + TAIL_S
@@ -138,8 +130,10 @@ def record_demo(
             "duration_s": f"{duration:.3f}",
             "mechanism": str(truth.get("type", "")),
         }
-        summary = demo_client.stop_recording(started["path"], {METADATA: meta}, at_time_s=duration)
+        summary = demo_client.stop_recording(started["name"], {METADATA: meta}, at_time_s=duration)
         demo_client.set_mode("hold")
+        if not _same_file(Path(started["path"]), out):
+            demo_client.fetch_recording(started["name"], out)
     finally:
         if own is not None:
             own.close()
@@ -155,6 +149,35 @@ def record_demo(
         dict(summary["counts"]),
         time.perf_counter() - began,
     )
+
+
+def _wait_for_the_demonstrator(
+    client: TetherClient, max_duration_s: float, progress: Callable[[str], None] | None
+) -> float:
+    """The device time [s] at which the demonstrator was done (or gave up, or ran out of
+    ``max_duration_s``), telling ``progress`` its phases."""
+    told = 0
+    while True:
+        status = client.sim_demonstrator()
+        events = status.get("events", [])
+        for event in events[told:]:
+            if progress is not None:
+                progress(f"{float(event['time_s']):6.2f} s  {event['message']}")
+        told = len(events)
+        if status.get("done") and events:
+            return float(events[-1]["time_s"])  # the demonstrator's last word
+        now = _sim_time(client)
+        if now > max_duration_s:
+            return now
+        time.sleep(0.02)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether the daemon's file is ``b`` already (it recorded into ``b``'s folder)."""
+    try:
+        return a.samefile(b)
+    except OSError:
+        return False
 
 
 def _sim_time(client: TetherClient) -> float:

@@ -1,0 +1,208 @@
+"""Queries to ``srv/*``: checked, routed to a lane, answered once, whatever happens.
+
+One pull-mode queryable on ``srv/**`` feeds a dispatcher thread, which hands each query to the
+worker pool of its service's lane:
+
+- ``stop`` has a lane of its own, so a stop never queues behind other work;
+- ``quick`` services touch the loop for a tick or read state (a few ms, bounded by
+  ``LOOP_TIMEOUT_S``);
+- ``slow`` ones may take seconds (a gripper move, a scene load, a recording stopped at a
+  device time), each with a bounded wait of its own.
+
+Each lane takes at most its ``in_flight`` queries at once and answers "busy" beyond that, so a
+flood of slow requests costs bounded threads and memory and never starves the other lanes.
+
+A request is checked before its handler runs (``controller.protocol.wire``: its encoding, the
+protocol version, the bytes, unknown fields; then its JSON fields by the handler). A malformed
+request, an unknown service or field, a bad value or a refused action gets
+``Reply(ok=False, error, error_field)`` and a REJECTED event; nothing of it is applied. A query
+on a key that is no service (a wildcard such as ``srv/skill/*``) gets the same Reply as an
+error reply, which zenoh delivers whatever the query's key.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from controller.daemon.events import EventPublisher
+from controller.daemon.loop import LoopError
+from controller.daemon.requests import Fields, RequestError, decode_request
+from controller.daemon.skills.base import SkillSpecError
+from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import encoding_of
+from drivers.errors import DriverError
+
+Handler = Callable[[str, Fields], dict[str, Any]]
+#: Errors that mean "this request was refused" (anything else is a bug of ours).
+REFUSALS = (RequestError, SkillSpecError, LoopError, ValueError, TimeoutError)
+#: Query channel capacity: the dispatcher empties it at once, so it only absorbs bursts.
+QUERY_CHANNEL = 64
+
+
+@dataclass(frozen=True)
+class Lane:
+    """Args: workers: threads of the lane. in_flight: queries it takes at once (queued ones
+    included) before it answers "busy"."""
+
+    workers: int
+    in_flight: int
+
+
+LANES: dict[str, Lane] = {
+    "stop": Lane(workers=2, in_flight=8),
+    "quick": Lane(workers=4, in_flight=16),
+    "slow": Lane(workers=3, in_flight=6),
+}
+
+
+@dataclass(frozen=True)
+class Service:
+    handler: Handler
+    lane: str = "quick"
+
+
+class _Pool:
+    def __init__(self, name: str, lane: Lane) -> None:
+        self.executor = ThreadPoolExecutor(lane.workers, thread_name_prefix=f"srv-{name}")
+        self.slots = threading.BoundedSemaphore(lane.in_flight)
+
+
+class Dispatcher:
+    """Args:
+    session: The daemon's zenoh session.
+    prefix: ``tether/<robot>/srv/``.
+    services: name (relative to ``prefix``) -> Service.
+    events: Where REJECTED events go.
+    extra_lanes: Lanes besides ``LANES`` that services name.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        prefix: str,
+        services: Mapping[str, Service],
+        events: EventPublisher,
+        extra_lanes: Mapping[str, Lane] | None = None,
+    ) -> None:
+        self._prefix = prefix
+        self._services = dict(services)
+        self._events = events
+        lanes = LANES | dict(extra_lanes or {})
+        unknown = {s.lane for s in self._services.values()} - set(lanes)
+        if unknown:
+            raise ValueError(f"lane: services name unknown lanes {sorted(unknown)}")
+        self._pools = {name: _Pool(name, lane) for name, lane in lanes.items()}
+        self._queryable = session.declare_queryable(
+            prefix + "**", zenoh.handlers.FifoChannel(QUERY_CHANNEL)
+        )
+        self._queries = self._queryable.handler  # block on the channel (see controller.streams)
+        self._thread = threading.Thread(target=self._dispatch, name="srv-dispatch", daemon=True)
+        self._thread.start()
+
+    @property
+    def names(self) -> list[str]:
+        return sorted(self._services)
+
+    def _dispatch(self) -> None:
+        while True:
+            try:
+                query = self._queries.recv()
+            except zenoh.ZError:  # the queryable was undeclared: shutting down
+                return
+            key = str(query.key_expr)
+            name = key.removeprefix(self._prefix) if key.startswith(self._prefix) else ""
+            if not name or any(c in name for c in "*$"):
+                self._answer_error(query, f"{key} is not a service key; services: {self._list()}")
+                continue
+            service = self._services.get(name)
+            pool = self._pools[service.lane if service is not None else "quick"]
+            if not pool.slots.acquire(blocking=False):
+                self._reply(query, key, error=RequestError("", "busy: too many requests in flight"))
+                continue
+            try:
+                pool.executor.submit(self._handle, query, key, name, service, pool)
+            except RuntimeError:  # the pool is shut down
+                pool.slots.release()
+                return
+
+    def _list(self) -> str:
+        return ", ".join(self.names)
+
+    def _handle(
+        self, query: zenoh.Query, key: str, name: str, service: Service | None, pool: _Pool
+    ) -> None:
+        try:
+            source = f"srv/{name}" if service is not None else "srv/unknown"
+            try:
+                if service is None:
+                    raise RequestError("service", f"no service {name!r}; services: {self._list()}")
+                payload = query.payload.to_bytes() if query.payload is not None else b""
+                client, data = decode_request(payload, query.encoding)
+                result = service.handler(client, Fields(data))
+            except DriverError as exc:
+                self._reply(query, key, error=RequestError(getattr(exc, "field", ""), str(exc)))
+                return
+            except REFUSALS as exc:
+                field = str(getattr(exc, "field", "") or "")
+                reason = getattr(exc, "reason", None) or str(exc) or type(exc).__name__
+                self._events.reject(source, field, reason)
+                self._reply(query, key, error=RequestError(field, reason))
+                return
+            self._reply(query, key, result=result)
+        except Exception as exc:  # a bug in one service must not take the dispatcher down
+            self._reply(query, key, error=RequestError("", f"internal error: {exc!r}"))
+        finally:
+            pool.slots.release()
+
+    def _reply(
+        self,
+        query: zenoh.Query,
+        key: str,
+        result: dict[str, Any] | None = None,
+        error: RequestError | None = None,
+    ) -> None:
+        if error is not None:
+            reply = pb.Reply(ok=False, error=str(error), error_field=error.field)
+        else:
+            data = result.pop("_data", b"") if result else b""
+            reply = pb.Reply(
+                ok=True, payload_json=json.dumps(result or {}, default=_jsonable), data=data
+            )
+        try:
+            query.reply(key, reply.SerializeToString(), encoding=encoding_of(pb.Reply))
+        except zenoh.ZError:
+            pass  # the querier went away
+        finally:
+            query.drop()
+
+    def _answer_error(self, query: zenoh.Query, reason: str) -> None:
+        """An error reply (no key: it reaches the querier whatever key it asked on)."""
+        self._events.reject("srv/unknown", "key", reason)
+        reply = pb.Reply(ok=False, error=f"key: {reason}", error_field="key")
+        try:
+            query.reply_err(reply.SerializeToString(), encoding=encoding_of(pb.Reply))
+        except zenoh.ZError:
+            pass
+        finally:
+            query.drop()
+
+    def close(self) -> None:
+        self._queryable.undeclare()
+        self._thread.join(2.0)
+        for pool in self._pools.values():
+            pool.executor.shutdown(wait=False, cancel_futures=True)
+
+
+def _jsonable(value: object) -> object:
+    """JSON fallback for numpy scalars and arrays in service answers."""
+    tolist = getattr(value, "tolist", None)
+    if callable(tolist):
+        return tolist()
+    return str(value)
