@@ -30,15 +30,17 @@ import socket
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Self
+from typing import Any, Self, TypeVar
 
 import zenoh
+from google.protobuf.message import Message
 
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.keys import Keys
-from controller.protocol.wire import WireError, encoding_of, parse
+from controller.protocol.wire import PROTOCOL, WireError, encoding_of, parse
 from controller.streams import Event, RobotState, Stream, TwistStreamer
 from controller.transport import TransportConfig
 
@@ -46,6 +48,7 @@ __all__ = [
     "ClientError",
     "DaemonNotFoundError",
     "Event",
+    "ProtocolMismatchError",
     "RequestRejectedError",
     "RobotState",
     "SkillFailedError",
@@ -55,6 +58,7 @@ __all__ = [
     "TwistStreamer",
 ]
 
+R = TypeVar("R", bound=Message)
 #: How long a request waits for its reply by default [s].
 REQUEST_TIMEOUT_S = 5.0
 #: Round trips to ``srv/time`` for the clock offset (the one with the shortest wins).
@@ -67,6 +71,10 @@ class ClientError(Exception):
 
 class DaemonNotFoundError(ClientError, ConnectionError):
     """No controller daemon answered for this robot."""
+
+
+class ProtocolMismatchError(ClientError):
+    """The daemon speaks another protocol version than this client."""
 
 
 class RequestRejectedError(ClientError, ValueError):
@@ -103,6 +111,18 @@ class SkillResult:
             None if d.get("ended_s") is None else float(d["ended_s"]),
         )
 
+    @classmethod
+    def from_record(cls, record: pb.SkillRecord) -> SkillResult:
+        return cls(
+            record.id,
+            record.type,
+            record.status,
+            record.message,
+            dict(json.loads(record.result_json or "{}")),
+            record.started_s,
+            record.ended_s if record.HasField("ended_s") else None,
+        )
+
     @property
     def ok(self) -> bool:
         return self.status == "done"
@@ -118,6 +138,14 @@ class SkillFailedError(ClientError):
 
 class SkillTimeoutError(ClientError, TimeoutError):
     """A skill did not end within the client's timeout (the client aborted it)."""
+
+
+def records(metadata: Mapping[str, Mapping[str, str]] | None) -> dict[str, pb.MetadataRecord]:
+    """MCAP metadata records (name -> {key: value}) as a request carries them."""
+    return {
+        name: pb.MetadataRecord(entries={str(k): str(v) for k, v in record.items()})
+        for name, record in (metadata or {}).items()
+    }
 
 
 def _client_name() -> str:
@@ -147,12 +175,13 @@ class TetherClient:
         self._transport = transport or TransportConfig()
         self.session = self._transport.open("client")
         self._state: Stream[RobotState] | None = None
-        # The last state published before the last sim reset or scene load asked here.
+        # The last state published before the last request here that changed the world.
         self._world_changed_after_seq = 0
         self._stop_publisher: zenoh.Publisher | None = None
         self._clock_offset_ns: int | None = None
         try:
             self._wait_for_daemon(connect_timeout_s)
+            self._check_protocol()
             self._token: zenoh.LivelinessToken | None = self.session.liveliness().declare_token(
                 self.keys.alive_client(self.name)
             )
@@ -175,66 +204,81 @@ class TetherClient:
                 )
             time.sleep(0.05)
 
+    def _check_protocol(self) -> None:
+        """Refuse a daemon that speaks another protocol version, with both named."""
+        try:
+            spoken = self.info().protocol
+        except (RequestRejectedError, ClientError) as exc:
+            raise ProtocolMismatchError(
+                f"the tether controller for robot {self.keys.robot!r} does not speak "
+                f"{PROTOCOL}: {exc}"
+            ) from None
+        if spoken != PROTOCOL:
+            raise ProtocolMismatchError(
+                f"the tether controller for robot {self.keys.robot!r} speaks {spoken}, this "
+                f"client {PROTOCOL}: update one of them"
+            )
+
     # -- plumbing -------------------------------------------------------------------------------
-    def request(
+    def call(
         self,
         service: str,
-        fields: Mapping[str, Any] | None = None,
+        request: Message,
+        reply: type[R],
         timeout_s: float = REQUEST_TIMEOUT_S,
-    ) -> dict[str, Any]:
-        """Call ``srv/<service>`` with ``fields``; returns the answer's fields. Raises
-        RequestRejectedError or DaemonNotFoundError."""
-        return self._call(service, fields, timeout_s)[0]
-
-    def _call(
-        self, service: str, fields: Mapping[str, Any] | None, timeout_s: float
-    ) -> tuple[dict[str, Any], bytes]:
-        """(the answer's fields, its binary data)."""
-        payload = pb.Request(client=self.name, payload_json=json.dumps(dict(fields or {})))
-        answer = self._query(service, payload.SerializeToString(), timeout_s)
-        fields_out = dict(json.loads(answer.payload_json)) if answer.payload_json else {}
-        return fields_out, answer.data
-
-    def request_raw(
-        self,
-        service: str,
-        payload: bytes,
-        timeout_s: float = REQUEST_TIMEOUT_S,
-        encoding: zenoh.Encoding | None = None,
-    ) -> dict[str, Any]:
-        """Call ``srv/<service>`` with an arbitrary payload and encoding (default: a
-        Request's), as an outside client might (tests send malformed ones)."""
-        answer = self._query(service, payload, timeout_s, encoding)
-        return dict(json.loads(answer.payload_json)) if answer.payload_json else {}
-
-    def _query(
-        self,
-        service: str,
-        payload: bytes,
-        timeout_s: float,
-        encoding: zenoh.Encoding | None = None,
-    ) -> pb.Reply:
-        key = self.keys.srv(service)
-        replies = self.session.get(
-            key,
-            payload=payload,
-            encoding=encoding_of(pb.Request) if encoding is None else encoding,
-            timeout=timeout_s,
+    ) -> R:
+        """Call ``srv/<service>`` with its ``request`` message (``client`` is set to this
+        client's name) and return its ``reply`` message. Raises RequestRejectedError (with
+        the field the daemon named) or DaemonNotFoundError."""
+        if "client" in request.DESCRIPTOR.fields_by_name:
+            request.client = self.name  # type: ignore[attr-defined]
+        return self.call_raw(
+            service, request.SerializeToString(), encoding_of(type(request)), reply, timeout_s
         )
-        for reply in replies:
-            sample = reply.ok if reply.ok is not None else reply.err
-            if sample is None:
-                raise ClientError(f"{key}: an empty reply")
-            try:
-                answer = parse(pb.Reply, sample.payload.to_bytes(), sample.encoding)
-            except WireError as exc:
-                raise ClientError(f"{key}: the reply is not a tether Reply ({exc})") from None
-            if not answer.ok:
-                raise RequestRejectedError(service, answer.error, answer.error_field)
-            return answer
+
+    def call_raw(
+        self,
+        service: str,
+        payload: bytes,
+        encoding: zenoh.Encoding | None,
+        reply: type[R],
+        timeout_s: float = REQUEST_TIMEOUT_S,
+    ) -> R:
+        """``call`` with an arbitrary payload and encoding, as an outside client might (the
+        tests send malformed ones)."""
+        key = self.keys.srv(service)
+        replies = self.session.get(key, payload=payload, encoding=encoding, timeout=timeout_s)
+        for answer in replies:
+            if answer.ok is not None:
+                return self._parse(key, reply, answer.ok)
+            if answer.err is not None:
+                error = self._parse(key, pb.Error, answer.err)
+                raise RequestRejectedError(service, error.reason, error.field)
         raise DaemonNotFoundError(
             f"no reply from {key} within {timeout_s:g} s: is the daemon running?"
         )
+
+    @staticmethod
+    def _parse(key: str, cls: type[R], sample: zenoh.Sample | zenoh.ReplyError) -> R:
+        try:
+            return parse(cls, sample.payload.to_bytes(), sample.encoding)
+        except WireError as exc:
+            raise ClientError(
+                f"{key}: the answer is not a {cls.DESCRIPTOR.full_name} ({exc})"
+            ) from None
+
+    def extension(self, name: str) -> Any:
+        """The client extension a backend contributes (entry-point group
+        ``tether.client_extensions``), bound to this client: ``client.extension("sim")``."""
+        for entry in entry_points(group="tether.client_extensions"):
+            if entry.name == name:
+                return entry.load()(self)
+        raise LookupError(f"no client extension {name!r} is installed")
+
+    def skip_states_until(self, seq: int) -> None:
+        """Make ``state()`` answer only with states published after ``seq`` (after a request
+        that changed the world, whose answer names the last state of the old one)."""
+        self._world_changed_after_seq = int(seq)
 
     def clock_offset_ns(self) -> int:
         """The daemon's wall clock minus this host's [ns], from the ``srv/time`` round trip
@@ -244,7 +288,7 @@ class TetherClient:
             best: tuple[int, int] | None = None
             for _ in range(CLOCK_PROBES):
                 sent = time.time_ns()
-                daemon_ns = int(self.request("time")["wall_ns"])
+                daemon_ns = self.call("time", pb.TimeRequest(), pb.TimeReply).wall_ns
                 received = time.time_ns()
                 round_trip = received - sent
                 if best is None or round_trip < best[0]:
@@ -259,8 +303,9 @@ class TetherClient:
         return Stream(self.session, self.keys.state, RobotState.decode, capacity, pb.ArmState)
 
     def state(self, timeout_s: float = 1.0) -> RobotState:
-        """A state published after this call, and after the last sim reset or scene load
-        asked by this client (the client keeps one subscription open). Raises TimeoutError."""
+        """A state published after this call, and after the last request of this client that
+        changed the world (``skip_states_until``); the client keeps one subscription open.
+        Raises TimeoutError."""
         if self._state is None:
             self._state = self.subscribe_state(capacity=16)
         deadline = time.monotonic() + timeout_s
@@ -276,17 +321,17 @@ class TetherClient:
         """A new stream of ``events`` (close it when done)."""
         return Stream(self.session, self.keys.events, Event.decode, capacity, pb.Event)
 
-    def info(self) -> dict[str, Any]:
-        return self.request("info")
+    def info(self) -> pb.InfoReply:
+        return self.call("info", pb.InfoRequest(), pb.InfoReply)
 
-    def stats(self, reset: bool = False) -> dict[str, Any]:
+    def stats(self, reset: bool = False) -> pb.StatsReply:
         """The loop's timing statistics, latency and memory (``reset`` starts a new window)."""
-        return self.request("stats", {"reset": reset})
+        return self.call("stats", pb.StatsRequest(reset=reset), pb.StatsReply)
 
     # -- motion -------------------------------------------------------------------------------
     def set_mode(self, mode: str) -> str:
         """``idle``, ``teach``, ``hold`` or ``twist``; returns the mode now active."""
-        return str(self.request("mode", {"mode": mode})["mode"])
+        return self.call("mode", pb.ModeRequest(mode=mode), pb.ModeReply).mode
 
     def stop(self, reason: str = "") -> None:
         """End any motion at once and hold (``cmd/stop``; also works on a congested link)."""
@@ -301,7 +346,7 @@ class TetherClient:
 
     def stop_confirmed(self, reason: str = "") -> str:
         """``srv/stop``: end any motion and hold; returns the mode once done."""
-        return str(self.request("stop", {"reason": reason})["mode"])
+        return self.call("stop", pb.StopRequest(reason=reason), pb.StopReply).mode
 
     def twist_streamer(self, deadline_ms: float = 100.0, wait_s: float = 2.0) -> TwistStreamer:
         """A streamer for ``cmd/twist``, ready once the daemon's subscriber is matched. Its
@@ -317,14 +362,15 @@ class TetherClient:
     # -- skills -------------------------------------------------------------------------------
     def start_skill(self, spec: Mapping[str, Any]) -> str:
         """Start a skill (see controller.daemon.skills); returns its id."""
-        return str(self.request("skill/start", {"skill": dict(spec)})["id"])
+        request = pb.SkillStartRequest(skill_json=json.dumps(dict(spec)))
+        return self.call("skill/start", request, pb.SkillStartReply).id
 
     def skill_status(self, skill_id: str | None = None) -> SkillResult:
-        fields = {} if skill_id is None else {"id": skill_id}
-        return SkillResult.from_dict(self.request("skill/status", fields))
+        request = pb.SkillStatusRequest(id=skill_id)
+        return SkillResult.from_record(self.call("skill/status", request, pb.SkillRecord))
 
     def abort_skill(self, skill_id: str | None = None) -> None:
-        self.request("skill/abort", {} if skill_id is None else {"id": skill_id})
+        self.call("skill/abort", pb.SkillAbortRequest(id=skill_id), pb.SkillRecord)
 
     def run_skill(
         self, spec: Mapping[str, Any], timeout_s: float = 60.0, check: bool = True
@@ -365,20 +411,17 @@ class TetherClient:
         return result
 
     # -- gripper --------------------------------------------------------------------------------
+    def gripper(self, request: pb.GripperRequest, timeout_s: float = 10.0) -> pb.GripperReply:
+        """Any hand command; answers when the hand is done (``ok``: it did what was asked)."""
+        return self.call("gripper", request, pb.GripperReply, timeout_s + 10.0)
+
     def gripper_move(
         self, width_m: float, speed_m_per_s: float = 0.05, timeout_s: float = 10.0
     ) -> bool:
-        answer = self.request(
-            "gripper",
-            {
-                "action": "move",
-                "width_m": width_m,
-                "speed_m_per_s": speed_m_per_s,
-                "timeout_s": timeout_s,
-            },
-            timeout_s + 10.0,
+        request = pb.GripperRequest(
+            action="move", width_m=width_m, speed_m_per_s=speed_m_per_s, timeout_s=timeout_s
         )
-        return bool(answer["ok"])
+        return self.gripper(request, timeout_s).ok
 
     def gripper_grasp(
         self,
@@ -389,30 +432,22 @@ class TetherClient:
         epsilon_outer_m: float = 0.005,
         timeout_s: float = 10.0,
     ) -> bool:
-        answer = self.request(
-            "gripper",
-            {
-                "action": "grasp",
-                "width_m": width_m,
-                "force_n": force_n,
-                "speed_m_per_s": speed_m_per_s,
-                "epsilon_inner_m": epsilon_inner_m,
-                "epsilon_outer_m": epsilon_outer_m,
-                "timeout_s": timeout_s,
-            },
-            timeout_s + 10.0,
+        request = pb.GripperRequest(
+            action="grasp",
+            width_m=width_m,
+            force_n=force_n,
+            speed_m_per_s=speed_m_per_s,
+            epsilon_inner_m=epsilon_inner_m,
+            epsilon_outer_m=epsilon_outer_m,
+            timeout_s=timeout_s,
         )
-        return bool(answer["ok"])
+        return self.gripper(request, timeout_s).ok
 
     def gripper_homing(self, timeout_s: float = 10.0) -> bool:
-        return bool(
-            self.request("gripper", {"action": "homing", "timeout_s": timeout_s}, timeout_s + 10)[
-                "ok"
-            ]
-        )
+        return self.gripper(pb.GripperRequest(action="homing", timeout_s=timeout_s), timeout_s).ok
 
     def gripper_stop(self) -> None:
-        self.request("gripper", {"action": "stop"})
+        self.gripper(pb.GripperRequest(action="stop"))
 
     # -- recording ------------------------------------------------------------------------------
     def start_recording(
@@ -425,27 +460,24 @@ class TetherClient:
         """Record ``topics`` (relative names, e.g. ``state``; default: all but images) to the
         MCAP file ``name`` (e.g. ``run.mcap``) in the daemon's recordings folder, written by
         the daemon. Returns the name; ``fetch_recording`` copies the file here."""
-        fields: dict[str, Any] = {"name": name, "overwrite": overwrite}
-        if topics is not None:
-            fields["topics"] = list(topics)
-        if metadata:
-            fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return str(self.request("record/start", fields)["name"])
+        request = pb.RecordStartRequest(
+            name=name, topics=list(topics or ()), overwrite=overwrite, metadata=records(metadata)
+        )
+        return self.call("record/start", request, pb.RecordStartReply).name
 
     def stop_recording(
         self,
         name: str | None = None,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         at_time_s: float | None = None,
-    ) -> dict[str, Any]:
+    ) -> pb.RecordingSummary:
         """Finish a recording, adding ``metadata`` records (what is known only at the end),
         at once or at device time ``at_time_s``; returns its path, message counts, drops."""
-        fields: dict[str, Any] = {} if name is None else {"name": name}
-        if at_time_s is not None:
-            fields["at_time_s"] = at_time_s
-        if metadata:
-            fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return self.request("record/stop", fields, 60.0)
+        request = pb.RecordStopRequest(name=name, at_time_s=at_time_s, metadata=records(metadata))
+        return self.call("record/stop", request, pb.RecordingSummary, 60.0)
+
+    def recording_status(self) -> pb.RecordStatusReply:
+        return self.call("record/status", pb.RecordStatusRequest(), pb.RecordStatusReply)
 
     def fetch_recording(self, name: str, out: str | os.PathLike[str]) -> Path:
         """Copy the finished recording ``name`` from the daemon to ``out`` (written whole or
@@ -456,70 +488,30 @@ class TetherClient:
         offset, size = 0, None
         with partial.open("wb") as f:
             while size is None or offset < size:
-                answer, data = self._call("record/fetch", {"name": name, "offset": offset}, 30.0)
-                size = int(answer["size"])
-                if not data and offset < size:
+                request = pb.RecordFetchRequest(name=name, offset=offset)
+                piece = self.call("record/fetch", request, pb.RecordFetchReply, 30.0)
+                size = piece.size
+                if not piece.data and offset < size:
                     raise ClientError(f"record/fetch {name}: no data at {offset} of {size} bytes")
-                f.write(data)
-                offset += len(data)
+                f.write(piece.data)
+                offset += len(piece.data)
         partial.replace(target)
         return target
 
-    # -- sensors and simulation -----------------------------------------------------------------
-    def bias_ft(self, samples: int = 100) -> dict[str, Any]:
+    # -- sensors and the world --------------------------------------------------------------------
+    def bias_ft(self, samples: int = 100) -> pb.FtBiasReply:
         """Tare the F/T sensor (the robot should not touch anything)."""
-        return self.request("ft/bias", {"samples": samples}, 10.0)
+        return self.call("ft/bias", pb.FtBiasRequest(samples=samples), pb.FtBiasReply, 15.0)
 
-    def sim_reset(self, seed: int | None = None) -> dict[str, Any]:
-        """Reset the scene; ``state()`` answers from the new world from now on."""
-        return self._world_changed(
-            self.request("sim/reset", {} if seed is None else {"seed": seed}, 10.0)
+    def reset_world(self, reason: str = "", timeout_s: float = 150.0) -> pb.WorldResetReply:
+        """Ask for the mechanism to be put back where it started: the backend does it (the
+        sim resets its scene) or an operator does (``tether operator done``). ``state()``
+        answers from the reset world from then on."""
+        reply = self.call(
+            "world/reset", pb.WorldResetRequest(reason=reason), pb.WorldResetReply, timeout_s
         )
-
-    def sim_load_scene(self, scene: str, seed: int | None = None) -> dict[str, Any]:
-        """Load a scene by name or spec file; ``state()`` answers from it from now on."""
-        fields: dict[str, Any] = {"scene": scene}
-        if seed is not None:
-            fields["seed"] = seed
-        return self._world_changed(self.request("sim/scene", fields, 90.0))
-
-    def _world_changed(self, answer: dict[str, Any]) -> dict[str, Any]:
-        self._world_changed_after_seq = int(answer.get("state_seq", 0))
-        return answer
-
-    def sim_scene(self) -> str:
-        return str(self.request("sim/scene")["scene"])
-
-    def sim_demonstrate(
-        self,
-        style: str,
-        name: str,
-        seed: int | None = None,
-        topics: Sequence[str] | None = None,
-        metadata: Mapping[str, Mapping[str, str]] | None = None,
-        overwrite: bool = False,
-    ) -> dict[str, Any]:
-        """Reset the scene, switch to teach mode, start recording ``topics`` to ``name`` (in
-        the daemon's recordings folder) and let the simulated person (``expert`` or
-        ``forceful``) open the mechanism. Poll ``sim_demonstrator`` until it is done, then
-        stop the recording (and ``fetch_recording`` it)."""
-        fields: dict[str, Any] = {"style": style, "name": name, "overwrite": overwrite}
-        if seed is not None:
-            fields["seed"] = seed
-        if topics is not None:
-            fields["topics"] = list(topics)
-        if metadata:
-            fields["metadata"] = {k: dict(v) for k, v in metadata.items()}
-        return self._world_changed(self.request("sim/demonstrate", fields, 90.0))
-
-    def sim_demonstrator(self) -> dict[str, Any]:
-        """The simulated demonstrator: ``active``, ``done``, ``opened``, ``events``."""
-        return self.request("sim/demonstrator")
-
-    def sim_ground_truth(self) -> dict[str, Any]:
-        """The simulator's mechanism state. For experiments judging success; a policy must
-        never read it (it sees what a real robot sees)."""
-        return self.request("sim/ground_truth")
+        self.skip_states_until(reply.state_seq)
+        return reply
 
     # -- life cycle -----------------------------------------------------------------------------
     def close(self) -> None:

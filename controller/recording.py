@@ -200,8 +200,8 @@ def read_messages(path: str | Path, topics: list[str] | None = None) -> Iterator
                 topics=topics, log_time_order=True
             ):
                 yield RecordedMessage(channel.topic, message.log_time, decoded)
-        except McapError as exc:
-            raise RecordingError(f"{path}: damaged MCAP file ({exc})") from exc
+        except Exception as exc:  # whatever the reader raises: see ``damaged``
+            raise damaged(path, exc) from exc
 
 
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
@@ -212,5 +212,17 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
         try:
             reader = make_reader(stream)
             return {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-        except McapError as exc:
-            raise RecordingError(f"{path}: damaged MCAP file ({exc})") from exc
+        except Exception as exc:  # whatever the reader raises: see ``damaged``
+            raise damaged(path, exc) from exc
+
+
+def damaged(path: str | Path, exc: BaseException) -> RecordingError:
+    """The RecordingError for a file whose insides the reader could not make sense of.
+
+    Besides the mcap library's McapError, reading a damaged file raises (found by fuzzing,
+    tests/test_fuzz_decoders.py) zstd's and lz4's errors for a corrupt chunk, protobuf's
+    DecodeError or a TypeError for a corrupt schema, struct.error, OverflowError, MemoryError
+    or OSError for a length field past the file (or past memory), KeyError for an index that
+    names no record, UnicodeDecodeError for a name that is not UTF-8: each means "damaged"."""
+    detail = str(exc) if isinstance(exc, McapError) else f"{type(exc).__name__}: {exc}"
+    return RecordingError(f"{path}: damaged MCAP file ({detail})")

@@ -2,17 +2,26 @@
 
 The baselines (DMPs, geometric models) hand one of these to the daemon, which tracks it
 with the Cartesian impedance law. It is resampled at the loop period when built, so a tick
-only indexes arrays.
+only indexes arrays. Its documents' quaternions are (x, y, z, w), the project's order
+(``drivers/spatial.py``) and scipy's ``Rotation``'s, which converts them here, off the loop.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, model_validator
 from scipy.spatial.transform import Rotation, Slerp
+
+from drivers.schema import Finite, Model, validate
+from drivers.spec_error import SpecError
+
+_Rows3 = list[Annotated[list[Finite], Field(min_length=3, max_length=3)]]
+_Rows4 = list[Annotated[list[Finite], Field(min_length=4, max_length=4)]]
+_Rows6 = list[Annotated[list[Finite], Field(min_length=6, max_length=6)]]
 
 
 @dataclass(frozen=True)
@@ -91,28 +100,37 @@ class CartesianTrajectory:
         return doc
 
     @classmethod
-    def from_json(cls, doc: dict[str, Any], dt_s: float = 0.001) -> CartesianTrajectory:
-        """Inverse of ``to_json``; raises ValueError naming a bad field."""
+    def from_json(cls, doc: object, dt_s: float = 0.001) -> CartesianTrajectory:
+        """Inverse of ``to_json``; raises SpecError (a ValueError) naming a bad field."""
+        return validate(TrajectoryDoc, doc).trajectory(dt_s)
 
-        def array(key: str, width: int) -> NDArray[np.float64]:
-            try:
-                out = np.asarray(doc[key], dtype=np.float64)
-            except KeyError:
-                raise ValueError(f"{key}: missing") from None
-            except (TypeError, ValueError):
-                raise ValueError(f"{key}: not numeric") from None
-            if out.ndim != 2 or out.shape[1] != width or not np.isfinite(out).all():
-                raise ValueError(f"{key}: expected finite rows of {width} numbers")
-            return out
 
-        times = np.asarray(doc.get("times_s", []), dtype=np.float64)
-        positions = array("positions", 3)
-        quats = array("quaternions", 4)
-        if not (len(times) == len(positions) == len(quats)):
-            raise ValueError("times_s: positions and quaternions must have one row per time")
-        if np.any(np.abs(np.linalg.norm(quats, axis=1) - 1) > 1e-3):
-            raise ValueError("quaternions: not unit quaternions")
-        wrenches = array("wrenches", 6) if "wrenches" in doc else None
-        if wrenches is not None and len(wrenches) != len(times):
-            raise ValueError("wrenches: must have one row per time")
-        return cls.resample(times, positions, Rotation.from_quat(quats).as_matrix(), wrenches, dt_s)
+class TrajectoryDoc(Model):
+    """A trajectory as JSON (``CartesianTrajectory.to_json``): one row per time."""
+
+    times_s: Annotated[list[Finite], Field(min_length=2)]
+    positions: _Rows3 = Field(description="[x, y, z] per time [m], base frame")
+    quaternions: _Rows4 = Field(description="[x, y, z, w] per time, unit quaternions")
+    wrenches: _Rows6 | None = Field(None, description="[N, Nm] to exert, base frame")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TrajectoryDoc:
+        times = np.array(self.times_s)
+        if not (np.diff(times) > 0).all():
+            raise SpecError("times_s", "times must increase strictly")
+        for key in ("positions", "quaternions", "wrenches"):
+            rows = getattr(self, key)
+            if rows is not None and len(rows) != len(times):
+                raise SpecError(key, f"{len(rows)} rows for {len(times)} times; one per time")
+        norms = np.linalg.norm(np.array(self.quaternions), axis=1)
+        bad = np.flatnonzero(np.abs(norms - 1) > 1e-3)
+        if len(bad):
+            raise SpecError(f"quaternions[{bad[0]}]", f"norm {norms[bad[0]]:.4f} is not 1")
+        return self
+
+    def trajectory(self, dt_s: float = 0.001) -> CartesianTrajectory:
+        rotations = Rotation.from_quat(np.array(self.quaternions)).as_matrix()
+        wrenches = None if self.wrenches is None else np.array(self.wrenches)
+        return CartesianTrajectory.resample(
+            np.array(self.times_s), np.array(self.positions), rotations, wrenches, dt_s
+        )

@@ -36,6 +36,37 @@ def default_endpoint() -> str:
 
 
 @dataclass(frozen=True)
+class TlsSettings:
+    """Mutual TLS on zenoh's ``tls/`` links: this side's identity, the lab's CA, and (for the
+    daemon) the access-control rules keyed by certificate identity (``controller.security``).
+
+    Attributes:
+        ca: The lab CA's certificate (PEM): peers must present a certificate it signed.
+        certificate, key: This side's certificate and private key (PEM).
+        access_control: zenoh's ``access_control`` section (the daemon's; deny by default).
+    """
+
+    ca: Path
+    certificate: Path
+    key: Path
+    access_control: Mapping[str, Any] | None = None
+
+    def apply(self, config: zenoh.Config) -> None:
+        tls = {
+            "root_ca_certificate": str(self.ca),
+            "enable_mtls": True,
+            "listen_private_key": str(self.key),
+            "listen_certificate": str(self.certificate),
+            "connect_private_key": str(self.key),
+            "connect_certificate": str(self.certificate),
+            "verify_name_on_connect": True,
+        }
+        config.insert_json5("transport/link/tls", json.dumps(tls))
+        if self.access_control is not None:
+            config.insert_json5("access_control", json.dumps(dict(self.access_control)))
+
+
+@dataclass(frozen=True)
 class TransportConfig:
     """How a process joins the zenoh network.
 
@@ -48,12 +79,14 @@ class TransportConfig:
             endpoint, the daemon to none).
         multicast_scouting: Discover peers on the LAN by UDP multicast (None: as the file
             says, else off).
+        tls: Mutual TLS and access control, for ``tls/`` endpoints (docs/security.md).
     """
 
     config_file: Path | None = None
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     multicast_scouting: bool | None = None
+    tls: TlsSettings | None = None
 
     @classmethod
     def from_args(
@@ -97,7 +130,15 @@ class TransportConfig:
             overrides["connect/endpoints"] = list(self.connect)
         for key, value in overrides.items():
             config.insert_json5(key, json.dumps(value))
+        if self.tls is not None:
+            self.tls.apply(config)
         return config
+
+    def endpoints(self, role: str) -> list[str]:
+        """Where ``role`` listens (the daemon) or connects (a client)."""
+        config = self.zenoh_config(role)
+        kind = "listen" if role == "daemon" else "connect"
+        return list(json.loads(config.get_json(f"{kind}/endpoints")))
 
     def where(self, role: str) -> str:
         """The endpoints ``role`` uses, in words."""
@@ -126,6 +167,7 @@ class TransportConfig:
             "listen": json.loads(config.get_json("listen/endpoints")),
             "connect": json.loads(config.get_json("connect/endpoints")),
             "multicast_scouting": json.loads(config.get_json("scouting/multicast/enabled")),
+            "tls": self.tls is not None,
         }
 
 

@@ -143,10 +143,18 @@ class Arm(Device):
     """
 
     limits: PandaLimits = PANDA_LIMITS
+    #: Whether ``read_once`` returns at once, so that the caller paces the ticks (a mock arm);
+    #: otherwise it waits for the arm's own next tick.
+    paced_by_caller: bool = False
 
     def __init__(self) -> None:
         super().__init__()
         self._session: _ControlSession | None = None
+
+    @property
+    def real_time(self) -> bool:
+        """Whether the ticks follow the wall clock (a simulation may run as fast as it can)."""
+        return True
 
     # -- public API -------------------------------------------------------------------------
     @property

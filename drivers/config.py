@@ -19,10 +19,12 @@ One table per device kind (``arm``, ``gripper``, ``force_torque``, ``camera``), 
     rpy_rad = [0.0, 0.0, 0.0]
 
 Loading checks everything before anything is opened: unknown keys, unknown backends, unknown
-parameters, and each value (by constructing the device, which validates its parameters
-without touching hardware). Errors name the bad field as ``section.key``.
+parameters, and each value (by constructing the device, whose constructor validates its
+parameters against their annotations with ``drivers.schema.validated``, without touching
+hardware). Errors name the bad field as ``section.key``, and the file.
 
-The check helpers at the bottom are the ones backends use to validate their parameters.
+The value types at the bottom (``Host``, ``Port``, ``Transform``) are the ones backends
+annotate their parameters with.
 """
 
 from __future__ import annotations
@@ -32,29 +34,61 @@ import ipaddress
 import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import AfterValidator, ConfigDict, Field, PlainValidator, Strict
 
+from drivers import schema
 from drivers.device import Device
 from drivers.errors import DriverError
+from drivers.schema import Finite, Model, float_array
+from drivers.spatial import matrix_from_rpy
+from drivers.spec_error import SpecError
 
 #: Device kinds a configuration may hold, in the order the daemon opens them.
 DEVICE_KINDS = ("arm", "gripper", "force_torque", "camera")
-_TOP_LEVEL = ("robot", *DEVICE_KINDS)
 
 
-class ConfigError(DriverError, ValueError):
-    """A configuration value is wrong. ``field`` names it, e.g. ``"force_torque.port"``."""
+class ConfigError(SpecError, DriverError):
+    """A configuration value is wrong. ``field`` names it, e.g. ``"force_torque.port"``;
+    ``source`` is the robot.toml it came from, if any."""
 
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
+    object_word = "a table"
+
+
+def _robot_name(value: str) -> str:
+    if not re.fullmatch(r"[A-Za-z0-9_\-]+", value):
+        raise ValueError(f"expected a name of letters, digits, '_' or '-', got {value!r}")
+    return value
+
+
+class DeviceTable(Model):
+    """One device's table: its ``backend`` and that backend's parameters (checked by it)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    backend: Annotated[str, Strict()] = Field(
+        description='the backend\'s name, e.g. backend = "sim"'
+    )
+
+
+class HardwareFile(Model):
+    """A robot.toml."""
+
+    key_noun: ClassVar[str] = "section"
+
+    robot: Annotated[str, Strict(), AfterValidator(_robot_name)] = Field(
+        "panda", description="the <robot> in zenoh keys tether/<robot>/..."
+    )
+    arm: DeviceTable | None = None
+    gripper: DeviceTable | None = None
+    force_torque: DeviceTable | None = None
+    camera: DeviceTable | None = None
 
 
 @dataclass(frozen=True)
@@ -72,7 +106,7 @@ class DeviceConfig:
         try:
             return create(self.kind, self.backend, **dict(self.params))
         except ConfigError as exc:
-            raise ConfigError(f"{self.kind}.{exc.field}", exc.reason) from None
+            raise exc.within(self.kind) from None
         except DriverError as exc:
             name = getattr(exc, "field", None)
             reason = getattr(exc, "reason", str(exc))
@@ -102,46 +136,44 @@ class HardwareConfig:
 
 
 def load_hardware_config(path: str | Path, validate: bool = True) -> HardwareConfig:
-    """Read and check a ``robot.toml``. Raises ConfigError naming the first bad field."""
+    """Read and check a ``robot.toml``. Raises ConfigError naming the first bad field and
+    the file."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise ConfigError(str(path), f"cannot read: {exc.strerror or exc}") from None
+        raise ConfigError("", f"cannot read: {exc.strerror or exc}", path) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), f"not valid TOML: {exc}") from None
-    return parse_hardware_config(data, str(path), validate)
+        raise ConfigError("", f"not valid TOML: {exc}", path) from None
+    try:
+        return parse_hardware_config(data, str(path), validate)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.reason, path) from None
 
 
 def parse_hardware_config(
     data: Mapping[str, Any], source: str = "<memory>", validate: bool = True
 ) -> HardwareConfig:
     """Check a configuration already read from TOML (a nested mapping)."""
-    for key in data:
-        if key not in _TOP_LEVEL:
-            raise ConfigError(key, f"unknown section; valid: {', '.join(_TOP_LEVEL)}")
-    robot = data.get("robot", "panda")
-    if not isinstance(robot, str) or not re.fullmatch(r"[A-Za-z0-9_\-]+", robot):
-        raise ConfigError("robot", f"expected a name of letters, digits, '_' or '-', got {robot!r}")
-    devices = {}
-    for kind in DEVICE_KINDS:
-        if kind in data:
-            devices[kind] = _device_config(kind, data[kind])
-    config = HardwareConfig(robot, devices, source)
+    doc = schema.validate(HardwareFile, data, ConfigError)
+    devices = {
+        kind: _device_config(kind, table)
+        for kind in DEVICE_KINDS
+        if (table := getattr(doc, kind)) is not None
+    }
+    config = HardwareConfig(doc.robot, devices, source)
     if validate:
         for device in devices.values():
             device.create()
     return config
 
 
-def _device_config(kind: str, table: object) -> DeviceConfig:
+def _device_config(kind: str, table: DeviceTable) -> DeviceConfig:
     from drivers.registry import backend_class, backends  # noqa: PLC0415
 
-    if not isinstance(table, Mapping):
-        raise ConfigError(kind, f"expected a table, got {type(table).__name__}")
-    backend = table.get("backend")
-    if not isinstance(backend, str):
-        raise ConfigError(f"{kind}.backend", 'missing; name the backend, e.g. backend = "sim"')
+    backend = table.backend
     available = backends(kind)
     if backend not in available:
         raise ConfigError(
@@ -152,19 +184,14 @@ def _device_config(kind: str, table: object) -> DeviceConfig:
         cls = backend_class(kind, backend)
     except DriverError as exc:
         raise ConfigError(f"{kind}.backend", str(exc)) from None
+    params = dict(table.model_extra or {})
     accepted = _parameters(cls)
-    params: dict[str, Any] = {}
-    for key, value in table.items():
-        if key == "backend":
-            continue
-        if accepted is not None and key not in accepted:
-            raise ConfigError(
-                f"{kind}.{key}",
-                f"unknown parameter of {kind} backend {backend!r}; "
-                f"valid: {', '.join(sorted(accepted))}",
-            )
-        params[key] = (
-            check_transform(f"{kind}.{key}", value) if key.startswith("flange_to_") else value
+    unknown = sorted(set(params) - accepted) if accepted is not None else []
+    if unknown:
+        valid = ", ".join(sorted(accepted or ()))
+        raise ConfigError(
+            f"{kind}.{unknown[0]}",
+            f"unknown parameter of {kind} backend {backend!r}; valid: {valid}",
         )
     return DeviceConfig(kind, backend, params)
 
@@ -184,106 +211,86 @@ def _parameters(cls: type) -> set[str] | None:
     return names
 
 
-# -- checks shared by backend constructors ------------------------------------------------------
+# -- value types of backend parameters -----------------------------------------------------------
 
 _HOSTNAME = re.compile(
     r"^(?=.{1,253}$)([A-Za-z0-9]([A-Za-z0-9\-]{0,61}[A-Za-z0-9])?)(\.[A-Za-z0-9]([A-Za-z0-9\-]{0,61}[A-Za-z0-9])?)*$"
 )
 
 
-def check_host(name: str, value: object) -> str:
-    """An IPv4/IPv6 address or a host name."""
-    if not isinstance(value, str) or not value:
-        raise ConfigError(name, f"expected an IP address or host name, got {value!r}")
+def _host(value: str) -> str:
     try:
         ipaddress.ip_address(value)
     except ValueError:
         if not _HOSTNAME.match(value):
-            raise ConfigError(name, f"{value!r} is neither an IP address nor a host name") from None
+            raise ValueError(f"{value!r} is neither an IP address nor a host name") from None
     return value
 
 
-def check_int(name: str, value: object, low: int, high: int) -> int:
-    """An integer in [low, high]."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ConfigError(name, f"expected an integer, got {value!r}")
-    if not low <= int(value) <= high:
-        raise ConfigError(name, f"{value} outside [{low}, {high}]")
-    return int(value)
-
-
-def check_number(name: str, value: object, low: float, high: float, unit: str) -> float:
-    """A finite number in [low, high] (``unit`` for the message)."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(name, f"expected a number [{unit}], got {value!r}")
-    out = float(value)
-    if not math.isfinite(out) or not low <= out <= high:
-        raise ConfigError(name, f"{out:g} {unit} outside [{low:g}, {high:g}]")
-    return out
-
-
-def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
-    if value not in choices:
-        raise ConfigError(name, f"{value!r} is not one of {', '.join(map(repr, choices))}")
-    return str(value)
-
-
-def check_array(name: str, value: object, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    """A finite float array of ``shape``."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConfigError(name, f"expected numbers of shape {shape}, got {value!r}") from None
-    if arr.shape != shape:
-        raise ConfigError(name, f"expected shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ConfigError(name, "contains a non-finite number")
-    return arr
+#: An IPv4/IPv6 address or a host name.
+Host = Annotated[
+    str, Strict(), Field(description="an IP address or host name"), AfterValidator(_host)
+]
+#: A TCP/UDP port.
+Port = Annotated[int, Strict(), Field(ge=1, le=65535)]
 
 
 def transform_from(translation_m: ArrayLike, rpy_rad: ArrayLike) -> NDArray[np.float64]:
     """A 4×4 transform from a translation [m] and roll-pitch-yaw [rad] (R = Rz(y)·Ry(p)·Rx(r))."""
-    r, p, y = (float(a) for a in np.asarray(rpy_rad, dtype=np.float64))
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
     out = np.eye(4)
-    out[:3, :3] = [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]
+    out[:3, :3] = matrix_from_rpy(rpy_rad)
     out[:3, 3] = np.asarray(translation_m, dtype=np.float64)
     return out
 
 
-def check_transform(name: str, value: object) -> NDArray[np.float64]:
-    """A rigid 4×4 transform, given as a 4×4 array, a table ``{matrix = [[...], ...]}``, or a
-    table ``{translation_m = [x, y, z], rpy_rad = [roll, pitch, yaw]}``."""
-    if isinstance(value, Mapping):
-        keys = set(value)
-        if keys == {"matrix"}:
-            return check_transform(name, value["matrix"])
-        if not keys <= {"translation_m", "rpy_rad"} or not keys:
-            raise ConfigError(
-                name, f"expected keys translation_m and rpy_rad (or matrix), got {sorted(keys)}"
-            )
-        xyz = check_array(
-            f"{name}.translation_m", value.get("translation_m", [0.0, 0.0, 0.0]), (3,)
-        )
-        rpy = check_array(f"{name}.rpy_rad", value.get("rpy_rad", [0.0, 0.0, 0.0]), (3,))
-        return transform_from(xyz, rpy)
-    mat = check_array(name, value, (4, 4))
+_Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+
+
+class TransformTable(Model):
+    """A transform table: ``translation_m`` [m] and ``rpy_rad`` [rad] (each zero if left
+    out), or ``matrix`` (4×4) alone."""
+
+    key_noun: ClassVar[str] = "key"
+
+    translation_m: _Vector3 | None = None
+    rpy_rad: _Vector3 | None = None
+    matrix: Any = None
+
+    def transform(self) -> NDArray[np.float64]:
+        if self.matrix is not None:
+            if self.translation_m is not None or self.rpy_rad is not None:
+                raise ConfigError("matrix", "give matrix alone, or translation_m and rpy_rad")
+            try:
+                return _rigid(float_array(self.matrix, (4, 4), ConfigError))
+            except ConfigError as exc:
+                raise exc.within("matrix") from None
+        return transform_from(self.translation_m or [0.0] * 3, self.rpy_rad or [0.0] * 3)
+
+
+def _rigid(mat: NDArray[np.float64]) -> NDArray[np.float64]:
     rot = mat[:3, :3]
     if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or not math.isclose(
         float(np.linalg.det(rot)), 1.0, abs_tol=1e-6
     ):
-        raise ConfigError(name, "rotation part is not a rotation (R·Rᵀ ≠ I or det ≠ 1)")
+        raise ConfigError("", "rotation part is not a rotation (R·Rᵀ ≠ I or det ≠ 1)")
     if not np.allclose(mat[3], [0.0, 0.0, 0.0, 1.0]):
-        raise ConfigError(name, "last row must be [0, 0, 0, 1]")
+        raise ConfigError("", "last row must be [0, 0, 0, 1]")
     return mat
+
+
+def check_transform(name: str, value: object) -> NDArray[np.float64]:
+    """A rigid 4×4 transform, given as a 4×4 array, a table ``{matrix = [[...], ...]}``, or a
+    table ``{translation_m = [x, y, z], rpy_rad = [roll, pitch, yaw]}``. Raises ConfigError
+    naming ``name`` (or the key inside it)."""
+    try:
+        if isinstance(value, Mapping):
+            return schema.validate(TransformTable, value, ConfigError).transform()
+        return _rigid(float_array(value, (4, 4), ConfigError))
+    except ConfigError as exc:
+        raise exc.within(name) from None
+
+
+#: A rigid transform parameter (see ``check_transform``); the function gets a (4, 4) array.
+Transform = Annotated[
+    ArrayLike | Mapping[str, Any], PlainValidator(lambda value: check_transform("", value))
+]

@@ -30,3 +30,27 @@ RAL_GEOMETRIC: dict[str, tuple[int, int | None]] = {
     "latch_lock_1": (0, None),
     "latch_lock_4": (0, None),
 }
+
+#: Augmentation paper, Table II (opening latch locks after the grasp, 10 trials per lock):
+#: ours 100 % on locks 1-3; "w/o augmentation" (the RA-L extraction [2]) 0 %, 30 %, 20 %.
+AUG_OPEN: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    **{("ours", f"latch_lock_{i}"): (10, 10) for i in range(1, 4)},
+    ("ral", "latch_lock_1"): (0, 10),
+    ("ral", "latch_lock_2"): (3, 10),
+    ("ral", "latch_lock_3"): (2, 10),
+}
+
+#: Sec. V-B: 10 trials per drawer, "a 100 % success rate ... on both the original as well as
+#: the transferred drawer"; no baseline is given.
+AUG_DRAWER: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    ("ours", "drawer_handle_1"): (10, 10),
+    ("ours", "drawer_handle_2"): (10, 10),
+}
+
+#: Sec. V-C: "10/10 times for chain lock 1 and 9/10 times for chain lock 2 and 3"; no
+#: baseline is given.
+AUG_CHAIN: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    ("ours", "chain_lock_1"): (10, 10),
+    ("ours", "chain_lock_2"): (9, 10),
+    ("ours", "chain_lock_3"): (9, 10),
+}

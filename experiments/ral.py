@@ -8,6 +8,7 @@ demonstrations were given, then runs randomised trials in parallel worker proces
 from __future__ import annotations
 
 import functools
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -74,10 +75,13 @@ def run_cells(
     demos: dict[str, str],
     cells: list[Cell],
     paper_cell: Callable[[str, str, str], tuple[int | None, int | None]],
+    augmented: dict[str, str] | None = None,
 ) -> ExperimentResult:
+    """Run ``config.trials`` trials of every cell; ``demos`` (and the ``augmented`` policy
+    files) by name, as ``RalWorker`` takes them."""
     began = time.perf_counter()
     specs = _specs(cells, config.trials, config.seed)
-    factory = functools.partial(RalWorker, demos=demos)
+    factory = functools.partial(RalWorker, demos=demos, augmented=augmented)
     results = run_trials(specs, factory, config.jobs, label=name)
     errors = [r for r in results if r.error]
     result = ExperimentResult(name, time.perf_counter() - began, _rows(results, paper_cell))
@@ -95,11 +99,45 @@ def run_cells(
         for r in results
     ]
     result.notes.append(f"daemon contact-force limit: {MAX_FORCE_N:g} N for every method")
+    result.notes.append(
+        "trial conditions: placed anew each trial (±1 cm, ±3° about the vertical), the grasp "
+        "±3 mm along the knob and ±5° about it, friction ±25 %"
+    )
+    result.notes.extend(ended_otherwise(results))
     if errors:
         result.notes.append(
             f"{len(errors)} trials raised errors (counted as failures), e.g. {errors[0].error}"
         )
     return result
+
+
+def ended_otherwise(results: list[TrialResult]) -> list[str]:
+    """One note per method and instance whose skills did not all end done: how they ended
+    (a safety stop, a failed skill, an error), counted."""
+    counts: dict[tuple[str, str], dict[str, int]] = {}
+    for r in results:
+        status = r.details.get("skill_status", "")
+        if status == "done" and not r.error:
+            continue
+        if r.error:
+            how = f"error: {r.error.split(':')[0]}"
+        else:
+            message = str(r.details.get("skill_message", ""))
+            how = f"{status}: {_kind(message)}"
+        cell = counts.setdefault((r.spec.method, r.spec.instance), {})
+        cell[how] = cell.get(how, 0) + 1
+    return [
+        f"{method} on {instance} ended otherwise than done: "
+        + ", ".join(f"{n}x {how}" for how, n in sorted(hows.items()))
+        for (method, instance), hows in counts.items()
+    ]
+
+
+def _kind(message: str) -> str:
+    """A skill's end message with its measured values left out (``safety stop: contact
+    force … N exceeds 60 N``), so that endings of one kind count together."""
+    head = message.split(" (", maxsplit=1)[0].split(";", maxsplit=1)[0]
+    return re.sub(r"\d+\.\d+", "…", head).strip() or "no message"
 
 
 def _total(rows: list[Row], instance: str, condition: str, paper_counts: tuple[int, int]) -> Row:

@@ -1,9 +1,13 @@
 """The methods of RA-L Sec. VII as skills for the daemon, built from one demonstration.
 
-``ours`` is the learned hybrid automaton; ``dmp`` and ``dmp_force`` replay a DMP of the
-demonstrated pose from the new grasp (the latter with the demonstrated force profile as
-feed-forward); ``geometric`` replays least-squares joint models fitted to the segments.
-All of them see only what a real robot has: the demonstration and the robot's own state.
+``ours`` (in the RA-L tables) and ``ral`` (the augmentation paper's baseline, "w/o
+augmentation") are the RA-L hybrid automaton learned from the demonstration; ``augmented``
+is the augmentation paper's policy, the same demonstration augmented on the robot (made
+beforehand by ``learning.augmentation``, and handed in); ``dmp`` and ``dmp_force`` replay a
+DMP of the demonstrated pose from the new grasp (the latter with the demonstrated force
+profile as feed-forward); ``geometric`` replays least-squares joint models fitted to the
+segments. All of them see only what a real robot has: the demonstration, what the robot
+learned on its own, and the robot's own state.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from learning.demonstration import Demonstration
 from learning.ral import learn_policy
 from learning.segmentation import segment
 
-METHODS = ("ours", "dmp", "dmp_force", "geometric")
+METHODS = ("ours", "ral", "augmented", "dmp", "dmp_force", "geometric")
 #: How long a trajectory baseline holds its last pose before it is judged [s].
 HOLD_S = 1.0
 
@@ -34,9 +38,14 @@ class LearnedMethods:
     positions: NDArray[np.float64]
     rotations: NDArray[np.float64]
     applied_forces: NDArray[np.float64]
+    augmented: dict[str, Any] | None = None
 
     @classmethod
-    def from_demo(cls, demo: Demonstration) -> LearnedMethods:
+    def from_demo(
+        cls, demo: Demonstration, augmented: dict[str, Any] | None = None
+    ) -> LearnedMethods:
+        """Args: augmented: the augmented policy of ``demo`` (a policy file's JSON), for the
+        ``augmented`` method."""
         policy = learn_policy(
             demo.times_s, demo.positions, demo.forces_base, {"demo": str(demo.path)}
         )
@@ -49,15 +58,21 @@ class LearnedMethods:
             demo.positions[first : last + 1],
             demo.rotations[first : last + 1],
             demo.applied_forces_base[first : last + 1],
+            augmented,
         )
 
     def skill(self, method: str, ee_pose: NDArray[np.float64], seed: int) -> dict[str, Any]:
         """The skill description that runs ``method`` from the robot's pose ``ee_pose``."""
-        if method == "ours":
+        if method in ("ours", "ral", "augmented"):
+            policy = self.policy
+            if method == "augmented":
+                if self.augmented is None:
+                    raise ValueError("method 'augmented': no augmented policy was given")
+                policy = self.augmented
             return {
                 "type": "hybrid_automaton",
                 "timeout_s": 90.0,
-                "params": {**self.policy, "seed": seed},
+                "params": {**policy, "seed": seed},
             }
         start_p, start_r = ee_pose[:3, 3], ee_pose[:3, :3]
         if method in ("dmp", "dmp_force"):

@@ -6,6 +6,7 @@ the daemon as a user would, and asks the simulator's ground truth whether it ope
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -15,6 +16,7 @@ from experiments.ral_methods import LearnedMethods
 from experiments.runner import TrialResult, TrialSpec
 from experiments.scenes import trial_scene
 from learning.demonstration import load_demonstration
+from sim.plugin.client import SimClient
 from tether.daemon_process import DaemonProcess
 
 #: The daemon's contact-force limit in the experiments [N]. The daemon's default, 40 N, is
@@ -23,23 +25,44 @@ from tether.daemon_process import DaemonProcess
 #: their soft-limit zones, and impacts on the locks' metal stops, both read 41-46 N through
 #: the 30 ms filter). Every method runs under the same limit.
 MAX_FORCE_N = 60.0
-DAEMON_ARGS = (
-    *("--scene", "empty", "--pace", "fast", "--no-camera", "--state-decimation", "10"),
-    *("--max-force-n", f"{MAX_FORCE_N:g}"),
-)
+
+
+def daemon_args(scene: str = "empty", seed: int | None = None) -> tuple[str, ...]:
+    """An experiment daemon's arguments: fast pace, no camera, state at 100 Hz, the
+    experiments' force limit; on ``scene`` (a trial loads its own), seeded if ``seed``."""
+    seeded = () if seed is None else ("--seed", str(seed))
+    return (
+        *("--scene", scene, *seeded, "--pace", "fast", "--no-camera"),
+        *("--state-decimation", "10", "--max-force-n", f"{MAX_FORCE_N:g}"),
+    )
+
+
+DAEMON_ARGS = daemon_args()
 
 
 class RalWorker:
-    """Args: demos: demonstration MCAP by name (``params["demo"]`` of a trial picks one)."""
+    """Args:
+    demos: demonstration MCAP by name (``params["demo"]`` of a trial picks one).
+    augmented: the augmented policy file of a demonstration, by the same name.
 
-    def __init__(self, index: int, demos: dict[str, str]) -> None:
+    A trial runs ``params["method"]`` if it has one (``augmented`` for the augmentation
+    paper's "ours"), else its row's method."""
+
+    def __init__(
+        self, index: int, demos: dict[str, str], augmented: dict[str, str] | None = None
+    ) -> None:
         self.index = index
+        policies = {
+            name: json.loads(Path(path).read_text()) for name, path in (augmented or {}).items()
+        }
         self.methods = {
-            name: LearnedMethods.from_demo(load_demonstration(path)) for name, path in demos.items()
+            name: LearnedMethods.from_demo(load_demonstration(path), policies.get(name))
+            for name, path in demos.items()
         }
         self.scenes = Path(tempfile.mkdtemp(prefix=f"tether-trials-{index}-"))
         self.daemon = DaemonProcess(DAEMON_ARGS).start()
         self.client = TetherClient(transport=self.daemon.transport, name=f"experiment-{index}")
+        self.sim = SimClient(self.client)
 
     def run(self, spec: TrialSpec) -> TrialResult:
         began = time.perf_counter()
@@ -50,23 +73,28 @@ class RalWorker:
             float(spec.params.get("yaw_deg", 0.0)),
             spec.params.get("grasp"),
         )
-        self.client.sim_load_scene(str(scene.path), seed=spec.seed)
+        self.sim.load_scene(str(scene.path), seed=spec.seed)
         self.client.bias_ft(samples=50)
         methods = self.methods[spec.params.get("demo", "default")]
-        skill = methods.skill(spec.method, self.client.state().ee_pose, spec.seed)
+        method = str(spec.params.get("method", spec.method))
+        skill = methods.skill(method, self.client.state().ee_pose, spec.seed)
         skill["id"] = f"trial-{spec.index}"
         result = self.client.run_skill(skill, timeout_s=300.0, check=False)
-        truth = self.client.sim_ground_truth()
+        truth = self.sim.ground_truth()
         details = {
             "scene": scene.describe(),
             "skill_status": result.status,
             "skill_message": result.message,
-            "joints": truth.get("joints"),
-            "sim_time_s": truth.get("time_s"),
+            "opened": truth.is_open,
+            "joints": dict(truth.joints),
+            "sim_time_s": truth.time_s,
         }
         if isinstance(result.result, dict) and "events" in result.result:
             details["events"] = result.result["events"]
-        return TrialResult(spec, bool(truth.get("is_open")), time.perf_counter() - began, details)
+        # A success is the mechanism open and the skill done: one that a safety stop or an
+        # error ended did not succeed, whatever state it left the mechanism in.
+        succeeded = truth.is_open and result.status == "done"
+        return TrialResult(spec, succeeded, time.perf_counter() - began, details)
 
     def close(self) -> None:
         self.client.close()

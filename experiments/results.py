@@ -37,6 +37,8 @@ class ExperimentResult:
     rows: list[Row]
     notes: list[str] = field(default_factory=list)
     trials: list[dict[str, Any]] = field(default_factory=list)
+    #: More results by name, kept in the JSON (the augmentation experiments' costs).
+    extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self, with_trials: bool = False) -> dict[str, Any]:
         doc: dict[str, Any] = {
@@ -44,6 +46,7 @@ class ExperimentResult:
             "wall_s": round(self.wall_s, 2),
             "rows": [asdict(r) for r in self.rows],
         }
+        doc.update(self.extra)
         if self.notes:
             doc["notes"] = self.notes
         if with_trials:
@@ -52,7 +55,7 @@ class ExperimentResult:
 
     def table(self) -> str:
         """Ours beside the paper's, one line per row."""
-        head = f"{'method':<11} {'instance':<22} {'condition':<12} {'ours':>8} {'paper':>8}"
+        head = f"{'method':<11} {'instance':<22} {'condition':<14} {'sim':>8} {'paper':>8}"
         lines = [f"{self.experiment}  ({self.wall_s:.1f} s)", head, "-" * len(head)]
         for r in self.rows:
             paper = "-"
@@ -63,7 +66,7 @@ class ExperimentResult:
                     else f"{r.paper_successes}/?"
                 )
             ours = f"{r.successes}/{r.trials}"
-            lines.append(f"{r.method:<11} {r.instance:<22} {r.condition:<12} {ours:>8} {paper:>8}")
+            lines.append(f"{r.method:<11} {r.instance:<22} {r.condition:<14} {ours:>8} {paper:>8}")
         lines.extend(f"note: {n}" for n in self.notes)
         return "\n".join(lines)
 
@@ -87,7 +90,7 @@ class ExperimentResult:
         ]
         fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(self.rows) + 2), 4.0))
         xs = range(len(self.rows))
-        ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="ours (sim)", color="#3a7ca5")
+        ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="sim", color="#3a7ca5")
         ax.bar([x + 0.2 for x in xs], paper, width=0.4, label="paper", color="#c9a227")
         ax.set_xticks(list(xs), labels, fontsize=6)
         ax.set_ylabel("success rate [%]")

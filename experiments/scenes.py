@@ -1,7 +1,11 @@
 """Randomised trial scenes: a named instance's spec with the trial's pose offset, rotation,
-friction and grasp location, written as a spec file the daemon loads like a user's own.
+friction and grasp, written as a spec file the daemon loads like a user's own.
 
-Every draw comes from the trial's seed, so a trial is reproduced by its seed alone.
+The trial conditions are the ones the papers' robot met: the mechanism placed anew each
+trial (±1 cm on the table, ±3° about the vertical), and the hand's grasp on the knob never
+quite the same (±3 mm along the knob, ±5° about it: the scene's ``[grasp]``, which puts the
+hand there physically; no policy is told). Friction varies too. Every draw comes from the
+trial's seed, so a trial is reproduced by its seed alone.
 """
 
 from __future__ import annotations
@@ -16,9 +20,12 @@ import tomli_w
 
 from sim.mechanisms.spec import CABINET_SCENES, load_spec
 
-#: Pose jitter of every trial: ±1 cm on the table, ±2° of yaw (placement as a person does it).
+#: Pose jitter of every trial: ±1 cm on the table, ±3° of yaw (placement as a person does it).
 POSITION_JITTER_M = 0.01
-YAW_JITTER_DEG = 2.0
+YAW_JITTER_DEG = 3.0
+#: Grasp jitter of every trial: along the knob's axis [m] and about it [deg].
+GRASP_ALONG_JITTER_M = 0.003
+GRASP_ABOUT_JITTER_DEG = 5.0
 #: Friction varies by this factor up and down (surfaces differ from day to day).
 FRICTION_SPREAD = 1.25
 #: The cabinet's three grasp locations along each handle [m] (RA-L Sec. VII-E).
@@ -36,6 +43,8 @@ class TrialScene:
     yaw_deg: float
     friction_scale: float
     grasp_offset_m: float
+    grasp_along_m: float = 0.0
+    grasp_about_deg: float = 0.0
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -45,6 +54,8 @@ class TrialScene:
             "yaw_deg": round(self.yaw_deg, 2),
             "friction_scale": round(self.friction_scale, 3),
             "grasp_offset_m": self.grasp_offset_m,
+            "grasp_along_m": round(self.grasp_along_m, 4),
+            "grasp_about_deg": round(self.grasp_about_deg, 2),
         }
 
 
@@ -82,6 +93,10 @@ def trial_scene(
     }
     scale = float(np.exp(rng.uniform(-np.log(FRICTION_SPREAD), np.log(FRICTION_SPREAD))))
     _scale_friction(table, scale)
+    along = float(rng.uniform(-GRASP_ALONG_JITTER_M, GRASP_ALONG_JITTER_M))
+    about = float(rng.uniform(-GRASP_ABOUT_JITTER_DEG, GRASP_ABOUT_JITTER_DEG))
+    own = spec.params.grasp  # a spec's own grasp, if it has one, is where the draw centres
+    table["grasp"] = {"along_m": own.along_m + along, "about_deg": own.about_deg + about}
     offset = GRASP_OFFSETS_M[1 if grasp is None else grasp] if spec.type == "cabinet" else 0.0
     if spec.type == "cabinet":
         for handle in ("drawer_handle", "door_handle"):
@@ -96,5 +111,5 @@ def trial_scene(
     path.write_text(tomli_w.dumps(table))
     load_spec(path)  # the draw must still be a valid mechanism
     return TrialScene(
-        instance, path, float(dx), float(dy), float(yaw - base.yaw_deg), scale, offset
+        instance, path, float(dx), float(dy), float(yaw - base.yaw_deg), scale, offset, along, about
     )

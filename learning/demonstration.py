@@ -12,15 +12,22 @@ import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from numpy.typing import NDArray
 
 from controller.protocol import Keys
+from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import array3, pose_from_msg
-from controller.recording import read_messages, read_metadata
+from controller.recording import RecordingError, read_messages, read_metadata
 
 METADATA = "tether.demo"
+#: The message of each topic a demonstration is read from.
+STATE_TYPE = pb.ArmState.DESCRIPTOR
+EVENT_TYPE = pb.Event.DESCRIPTOR
+IMAGE_TYPE = RawImage.DESCRIPTOR
 
 
 @dataclass(frozen=True)
@@ -70,7 +77,8 @@ class Demonstration:
 
 def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
     """Read a demonstration MCAP. Raises ValueError if it has no state samples, and
-    RecordingError (a ValueError naming the file) if it is cut off or not MCAP at all."""
+    RecordingError (a ValueError naming the file) if it is cut off, damaged or not MCAP at
+    all."""
     path = Path(path)
     keys = Keys(robot)
     color = keys.camera("wrist", "color")
@@ -78,8 +86,13 @@ def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
     state_log_ns: list[int] = []
     image_log_ns: list[int] = []
     events: list[DemoEvent] = []
-    for record in read_messages(path, [keys.state, keys.events, color]):
+    expected = {keys.state: STATE_TYPE, keys.events: EVENT_TYPE, color: IMAGE_TYPE}
+    checked: set[object] = set()  # the descriptors found to be ours
+    for record in read_messages(path, list(expected)):
         msg = record.message
+        if getattr(msg, "DESCRIPTOR", None) not in checked:
+            _check_type(path, record.topic, msg, expected[record.topic])
+            checked.add(msg.DESCRIPTOR)
         if record.topic == keys.state:
             pose = pose_from_msg(msg.ee_pose)
             state_log_ns.append(record.log_time_ns)
@@ -89,7 +102,7 @@ def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
             forces.append(array3(msg.force_base))
             torques.append(array3(msg.torque_base))
         elif record.topic == keys.events:
-            details = json.loads(msg.details_json) if msg.details_json else {}
+            details = _details(path, msg.details_json)
             events.append(DemoEvent(msg.header.time_s, msg.kind, msg.source, msg.message, details))
         else:
             image_log_ns.append(record.log_time_ns)
@@ -118,6 +131,50 @@ def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
         events=events,
         metadata=read_metadata(path).get(METADATA, {}),
     )
+
+
+def _check_type(path: Path, topic: str, msg: object, expected: Any) -> None:
+    """A damaged schema can decode a channel as another message, or as ours with a field
+    renamed or retyped: say so, naming the file."""
+    descriptor = getattr(msg, "DESCRIPTOR", None)
+    if descriptor is expected or (descriptor is not None and _same_schema(descriptor, expected)):
+        return
+    name = getattr(descriptor, "full_name", type(msg).__name__)
+    raise RecordingError(
+        f"{path}: {topic} holds {name} messages whose schema is not {expected.full_name}'s"
+    )
+
+
+def _same_schema(given: Any, expected: Any) -> bool:
+    """Whether ``given`` has every field of ``expected`` (ours, which is not recursive), with
+    its number, type and cardinality."""
+    if given.full_name != expected.full_name:
+        return False
+    for ours in expected.fields:
+        theirs = given.fields_by_name.get(ours.name)
+        if theirs is None or (theirs.number, theirs.type, theirs.is_repeated) != (
+            ours.number,
+            ours.type,
+            ours.is_repeated,
+        ):
+            return False
+        kind = ours.message_type
+        if kind is not None and not _same_schema(theirs.message_type, kind):
+            return False
+    return True
+
+
+def _details(path: Path, text: str) -> dict[str, object]:
+    """An event's ``details_json``; RecordingError naming the file if it is not an object."""
+    if not text:
+        return {}
+    try:
+        details = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise RecordingError(f"{path}: an event's details_json is not JSON ({exc})") from None
+    if not isinstance(details, dict):
+        raise RecordingError(f"{path}: an event's details_json is not a JSON object")
+    return details
 
 
 def color_frames(path: str | Path, robot: str = "panda") -> Iterator[tuple[int, NDArray[np.uint8]]]:

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Regenerate controller/protocol/tether_pb2.py(i) from tether.proto (needs grpcio-tools).
+# Regenerate the protobuf modules (tether_pb2.py/.pyi, sim_pb2.py/.pyi) from their .proto
+# files (needs grpcio-tools, a dev dependency).
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/../controller/protocol"
-PY="${PY:-../../.venv/bin/python}"
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+PY="${PY:-.venv/bin/python}"
 INCLUDE="$("$PY" -c 'import grpc_tools, os; print(os.path.join(os.path.dirname(grpc_tools.__file__), "_proto"))')"
-"$PY" -m grpc_tools.protoc -I. -I"$INCLUDE" --python_out=. --pyi_out=. tether.proto
+for dir in controller/protocol sim/plugin; do
+    (cd "$dir" && "$PY" -m grpc_tools.protoc -I. -I"$INCLUDE" --python_out=. --pyi_out=. ./*.proto)
+done

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.panda.limits import PANDA_LIMITS
+from drivers.spatial import rotation_error
 from sim.rig.names import RigNames
 
 #: Keep this far inside the joint limits [rad], so a trial does not start at a reflex.
@@ -19,18 +20,6 @@ LIMIT_MARGIN_RAD = 0.1
 DAMPING = 1e-4
 POSTURE_GAIN = 0.05
 MAX_STEP_RAD = 0.2
-
-
-def _rotation_vector(
-    target_quat: NDArray[np.float64], current: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Rotation (3,) [rad] in ``current``'s frame that turns it into the target: the full log
-    map, which (unlike the skew part of R_target R^T) does not vanish at half a turn."""
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(current).reshape(9))
-    out = np.zeros(3)
-    mujoco.mju_subQuat(out, target_quat, quat)
-    return out
 
 
 def solve_ik(
@@ -53,15 +42,14 @@ def solve_ik(
     q = np.clip(np.asarray(q_seed, dtype=np.float64), lo, hi)
     jac = np.zeros((6, model.nv))
     error = np.zeros(6)
-    target_quat = np.zeros(4)
-    mujoco.mju_mat2Quat(target_quat, np.ascontiguousarray(target[:3, :3]).reshape(9))
     for _ in range(iterations):
         data.qpos[qpos] = q
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         error[:3] = target[:3, 3] - data.site_xpos[site]
-        current = data.site_xmat[site].reshape(3, 3)
-        error[3:] = current @ _rotation_vector(target_quat, current)
+        # The full log map, which (unlike the skew part of R_target·Rᵀ) does not vanish at
+        # half a turn.
+        error[3:] = rotation_error(target[:3, :3], data.site_xmat[site].reshape(3, 3))
         if np.linalg.norm(error[:3]) < tolerance_m and np.linalg.norm(error[3:]) < 10 * tolerance_m:
             return q
         mujoco.mj_jacSite(model, data, jac[:3], jac[3:], site)

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import threading
+import time
 from dataclasses import dataclass
 from multiprocessing.shared_memory import SharedMemory
 from multiprocessing.synchronize import Event
@@ -65,12 +67,12 @@ class FrameRenderer:
         self,
         qpos: NDArray[np.float64],
         mocap_pos: NDArray[np.float64],
-        mocap_quat: NDArray[np.float64],
+        mocap_quat_wxyz: NDArray[np.float64],
     ) -> tuple[NDArray[np.uint8], NDArray[np.uint16]]:
         d = self._data
         d.qpos[:] = qpos
         d.mocap_pos[:] = mocap_pos
-        d.mocap_quat[:] = mocap_quat
+        d.mocap_quat[:] = mocap_quat_wxyz
         mujoco.mj_kinematics(self._model, d)
         mujoco.mj_camlight(self._model, d)
         cfg = self._config
@@ -142,7 +144,7 @@ class RenderWorker:
         time_s: float,
         qpos: NDArray[np.float64],
         mocap_pos: NDArray[np.float64],
-        mocap_quat: NDArray[np.float64],
+        mocap_quat_wxyz: NDArray[np.float64],
     ) -> bool:
         """Post a capture if the worker is idle. Returns False (frame dropped) if busy."""
         if self.busy:
@@ -151,7 +153,7 @@ class RenderWorker:
         self._state[0] = time_s
         self._state[1 : 1 + nq] = qpos
         self._state[1 + nq : 1 + nq + 3 * nm] = mocap_pos.reshape(-1)
-        self._state[1 + nq + 3 * nm :] = mocap_quat.reshape(-1)
+        self._state[1 + nq + 3 * nm :] = mocap_quat_wxyz.reshape(-1)
         self.busy = True
         self._done.clear()
         self._request.set()
@@ -179,6 +181,14 @@ class RenderWorker:
             shm.unlink()
 
 
+def _exit_without(parent_pid: int) -> None:
+    """Leave at once when the parent is gone, wherever the worker's main thread is: a parent
+    killed while it held one of the shared events' locks leaves the worker blocked in it."""
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(0)
+
+
 def _worker_main(
     model: mujoco.MjModel,
     config: RenderConfig,
@@ -203,6 +213,7 @@ def _worker_main(
     color_out = np.ndarray((h, w, 3), np.uint8, color_shm.buf)
     depth_out = np.ndarray((h, w), np.uint16, depth_shm.buf)
     renderer = FrameRenderer(model, config)
+    threading.Thread(target=_exit_without, args=(parent_pid,), daemon=True).start()
     ready.set()
     try:
         while True:
@@ -218,8 +229,8 @@ def _worker_main(
                 break
             qpos = state[1 : 1 + nq]
             mocap_pos = state[1 + nq : 1 + nq + 3 * nm].reshape(nm, 3)
-            mocap_quat = state[1 + nq + 3 * nm :].reshape(nm, 4)
-            color, depth = renderer.render(qpos, mocap_pos, mocap_quat)
+            mocap_quat_wxyz = state[1 + nq + 3 * nm :].reshape(nm, 4)
+            color, depth = renderer.render(qpos, mocap_pos, mocap_quat_wxyz)
             color_out[:] = color
             depth_out[:] = depth
             done.set()

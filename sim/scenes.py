@@ -2,8 +2,9 @@
 
 ``load_scene`` accepts ``empty``, a named mechanism instance (``latch_lock_1``,
 ``cabinet_door``, see ``scene_names()``) or the path of a mechanism spec file
-(sim/mechanisms). A mechanism scene starts with the hand at the knob's grasp: the arm at
-the IK solution for it, and ``prepare`` closing the fingers and welding the grasp.
+(sim/mechanisms). A mechanism scene starts with the hand at the knob's grasp (moved along
+the knob and turned about it by the spec's ``[grasp]``): the arm at the IK solution for
+it, and ``prepare`` closing the fingers and welding the grasp.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.mechanisms import Mechanism, MechanismSpec, MechanismState, load_spec, named_instances
-from sim.mechanisms.grasp import GraspSetup, add_grasp_weld
+from sim.mechanisms.grasp import GraspSetup, add_grasp_weld, place_grasp_site
 from sim.reach import limit_margin, solve_ik
 from sim.rig import RigConfig, build_rig_spec
 
@@ -79,6 +80,7 @@ def load_scene(scene: str | Path = "empty", rig: RigConfig | None = None) -> Sce
     mechanism = mechanism_spec.build()
     spec = build_rig_spec(rig)
     mechanism.attach(spec)
+    place_grasp_site(spec, mechanism, mechanism_spec.params.grasp)
     add_grasp_weld(spec, mechanism)
     initial_q = _grasp_posture(spec, mechanism)
     return Scene(

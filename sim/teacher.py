@@ -15,7 +15,12 @@ pauses between stretches and tremor. Seeded it repeats exactly; unseeded it neve
 
 Styles:
 - ``expert`` follows the constraints: its force is almost all along the motion (the
-  augmentation paper's premise that demonstrations lack force information);
+  augmentation paper's premise that demonstrations lack force information). Its hand is
+  steady: what a stretch moved stays where it was put while the next stretch moves on
+  (the lifted knob at the slot's height while it is pushed in, the chain's knob at the
+  slit's end while it is pulled out), held by the arm's spring, not by pushing on the
+  mechanism; each stretch is steered on from where the last one's steering ended; and
+  the extra effort of a stretch that is done is let go of once the next heads elsewhere;
 - ``forceful`` pushes against the constraint of each stretch on purpose, as in the RA-L
   demonstrations (press down while sliding, push into the stop while lifting, push left
   while lowering), and leans into stops harder.
@@ -31,6 +36,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from drivers.spatial import rotation_error
 from sim.mechanisms import Mechanism, MechanismState, PathSegment
 from sim.oracle import arrived, min_jerk, plan_legs
 from sim.rig.names import RigNames
@@ -58,6 +64,12 @@ class StyleParams:
         tremor_n: Standard deviation of the hand's tremor.
         speed_spread: Each stretch's duration varies by up to this fraction.
         pause_s: Range of the pause after each stretch.
+        steady: Whether the hand keeps what earlier stretches moved where they left it
+            while the next stretch moves on (a careful person keeps the lifted knob at the
+            slot's height while pushing it in, the slid knob at the slit's end while pulling
+            it out), steers each stretch from where its steering ended, and lets go of the
+            extra effort of a stretch that is done. Without it (``forceful``), the joints a
+            stretch does not move follow wherever the mechanism has them.
     """
 
     stiffness_n_per_m: float
@@ -71,6 +83,7 @@ class StyleParams:
     tremor_n: float
     speed_spread: float
     pause_s: tuple[float, float]
+    steady: bool = False
 
 
 STYLES = {
@@ -86,6 +99,7 @@ STYLES = {
         tremor_n=0.3,
         speed_spread=0.3,
         pause_s=(0.2, 0.7),
+        steady=True,
     ),
     TeacherStyle.FORCEFUL: StyleParams(
         stiffness_n_per_m=800.0,
@@ -214,6 +228,8 @@ class Teacher:
         self._next_press_update = 0.0
         self._pause_until: float | None = None
         self._prev_target: NDArray[np.float64] | None = None  # knob pose (4, 4)
+        #: A steady hand's hold on the joints the current stretch does not move.
+        self._held: dict[str, float] = {}
         self._attached = False
         self._started = False
 
@@ -260,11 +276,28 @@ class Teacher:
         go back to where the previous stretch was meant to end)."""
         leg = self._legs[self._leg]
         here = self._state.q(self.world.data)
-        leg.start = {j: here[j] for j in leg.aim}
+        if self.params.steady:
+            self._steady_from(here)
+            leg.start = {j: self._held[j] for j in leg.aim}
+            self._prev_target = None  # the steering goes on from where it was: no jump
+        else:
+            leg.start = {j: here[j] for j in leg.aim}
         leg.t0 = now
         if arrived(here, leg.segment, leg.goal, leg.planned_start):
             leg.progress = 1.0  # the last stretch carried it here already
         self._event(now, leg.segment.name, f"teacher ({self.style}): {leg.segment.name}")
+
+    def _steady_from(self, here: Mapping[str, float]) -> None:
+        """What a steady hand holds as the next stretch begins: the first from where the
+        mechanism is; later ones where the last pause held it, except that a joint the last
+        stretch leaned into a stop is held where the stop has it (the lean is over: what
+        stays is the stop's business, not the hand's)."""
+        if self._leg == 0:
+            self._held = dict(here)
+            return
+        previous = self._legs[self._leg - 1]
+        stopped = set(previous.segment.stops)
+        self._held.update({j: here[j] if j in stopped else v for j, v in previous.rest.items()})
 
     def _event(self, now: float, phase: str, message: str) -> None:
         self.events.append(TeacherEvent(now, phase, message))
@@ -315,7 +348,13 @@ class Teacher:
                 self._holding = (target, np.zeros(6))
         error = target[:3, 3] - pose[:3, 3]
         self._effort = _grow(
-            self._effort, error, target_twist[:3], p.effort_n_per_m_s, p.effort_max_n, dt
+            self._effort,
+            error,
+            target_twist[:3],
+            p.effort_n_per_m_s,
+            p.effort_max_n,
+            dt,
+            p.steady,
         )
         force = p.stiffness_n_per_m * error + p.damping_n_s_per_m * (target_twist[:3] - twist[:3])
         force += self._effort + self._pressing(now) + self._tremor
@@ -323,7 +362,7 @@ class Teacher:
         if norm > p.max_force_n:
             force *= p.max_force_n / norm
         # The wrist turns the knob as a couple: no net force that the bearings would react.
-        turn_error = _rotation_error(target[:3, :3], pose[:3, :3])
+        turn_error = rotation_error(target[:3, :3], pose[:3, :3])
         self._twist_effort = _grow(
             self._twist_effort,
             turn_error,
@@ -331,12 +370,13 @@ class Teacher:
             WRIST_EFFORT_NM_PER_RAD_S,
             WRIST_EFFORT_MAX_NM,
             dt,
+            p.steady,
         )
         couple = WRIST_NM_PER_RAD * turn_error + self._twist_effort
         couple += WRIST_NM_S_PER_RAD * (target_twist[3:] - twist[3:])
         # Applied to link 7 (the handle), the force's line of action through the knob:
         # xfrc_applied acts at link 7's centre of mass, so add the torque of the offset.
-        wrench = np.concatenate([force, np.cross(pose[:3, 3] - d.xipos[self._link7], force)])
+        wrench = np.concatenate([force, _cross(pose[:3, 3] - d.xipos[self._link7], force)])
         wrench[3:] += couple
         d.xfrc_applied[self._link7] = wrench + self._carry_drag(target_twist)
 
@@ -400,8 +440,13 @@ class Teacher:
 
     def _intent(self, leg: _Leg) -> dict[str, float]:
         """The joint state the hand is steering to now: the stretch's joints on their way
-        from start to aim, the others left where the mechanism has them (not held)."""
+        from start to aim; the others held where earlier stretches left them (``steady``),
+        or left where the mechanism has them (not held). Never the measured state for a
+        steady hand: the intent's twist is fed forward (the drag carried, the damping's
+        reference), and one that followed the measured motion would push it on."""
         q = self._state.q(self.world.data)
+        if self.params.steady:
+            q.update(self._held)
         start = leg.start if leg.start is not None else q
         u = min_jerk(leg.progress)
         q.update({j: start[j] + (leg.aim[j] - start[j]) * u for j in leg.aim})
@@ -409,6 +454,8 @@ class Teacher:
 
     def _hold(self, aim: Mapping[str, float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         q = self._state.q(self.world.data)
+        if self.params.steady:
+            q.update(self._held)
         q.update(aim)
         target = self._state.site_pose_at(q)
         self._prev_target = target
@@ -446,13 +493,12 @@ class Teacher:
         self._event(now, "done", f"teacher ({self.style}): {verdict}")
 
 
-def _rotation_error(
-    target: NDArray[np.float64], current: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Rotation vector (3,) [rad], base frame, turning ``current`` (3, 3) toward ``target``
-    (small-angle form: the teacher stays within a few degrees of its intent)."""
-    rot = target @ current.T
-    return 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.cross`` of two 3-vectors, to the bit, without its per-call cost (~0.1 ms: it
+    ran every step)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _twist(
@@ -461,7 +507,7 @@ def _twist(
     """Twist (6,) [m/s, rad/s] from pose ``before`` to ``after`` (4, 4) over ``dt_s``."""
     out = np.empty(6)
     out[:3] = (after[:3, 3] - before[:3, 3]) / dt_s
-    out[3:] = _rotation_error(after[:3, :3], before[:3, :3]) / dt_s
+    out[3:] = rotation_error(after[:3, :3], before[:3, :3]) / dt_s
     return out
 
 
@@ -472,15 +518,22 @@ def _grow(
     rate: float,
     most: float,
     dt_s: float,
+    relax_across: bool = False,
 ) -> NDArray[np.float64]:
     """A person's extra effort (3,): it grows along the intended motion while the motion
     lags (``error`` projected on it, times ``rate``), up to ``most``, and relaxes once the
-    intent stands still (so a stop is not pressed by a wound-up effort)."""
+    intent stands still (so a stop is not pressed by a wound-up effort). With
+    ``relax_across``, what of it lies across the intended motion relaxes too (the effort
+    of the last stretch, once the next one heads elsewhere)."""
     speed = float(np.linalg.norm(intent_velocity))
+    relax = 1.0 - dt_s / EFFORT_RELAX_S
     if speed < 1e-4:
-        out: NDArray[np.float64] = effort * (1.0 - dt_s / EFFORT_RELAX_S)
+        out: NDArray[np.float64] = effort * relax
         return out
     along = intent_velocity / speed
+    if relax_across:
+        kept = float(effort @ along) * along
+        effort = kept + (effort - kept) * relax
     effort = effort + rate * float(error @ along) * along * dt_s
     norm = float(np.linalg.norm(effort))
     return effort * (most / norm) if norm > most else effort

@@ -1,8 +1,10 @@
-"""The layering of docs/architecture.md: policies never see the simulator; drivers use nothing of ours."""
+"""The layering of docs/architecture.md: policies never see the simulator; drivers use nothing
+of ours."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -35,10 +37,23 @@ def imported_packages(path: Path) -> set[str]:
     return found & OURS
 
 
+#: The sim's plug-ins are the glue between the sim and the daemon and client: the one part of
+#: sim/ that may import controller/.
+GLUE = {"sim/plugin": {"sim", "drivers", "controller"}}
+
+
+def allowed_for(path: Path, package: str) -> set[str]:
+    rel = path.relative_to(ROOT).as_posix()
+    for prefix, allowed in GLUE.items():
+        if rel.startswith(prefix + "/"):
+            return allowed
+    return ALLOWED[package]
+
+
 @pytest.mark.parametrize("package", sorted(ALLOWED))
 def test_package_imports_only_its_allowed_layers(package: str) -> None:
     offenders = {
-        str(path.relative_to(ROOT)): sorted(imported_packages(path) - ALLOWED[package])
+        str(path.relative_to(ROOT)): sorted(imported_packages(path) - allowed_for(path, package))
         for path in (ROOT / package).rglob("*.py")
     }
     offenders = {k: v for k, v in offenders.items() if v}
@@ -53,19 +68,70 @@ def test_the_check_catches_a_sim_import(tmp_path: Path) -> None:
     assert imported_packages(bad) == {"sim"}
 
 
-SIM_ONLY = ("ground_truth", "sim_ground_truth", "srv/sim/")
+#: Words of the sim that the core and the policies never say in code (names, and strings that
+#: are not docstrings): its keys and services, its client extension and plug-in, ground truth.
+SIM_WORDS = re.compile(r"sim/|\bsim\b|\bsim_|_sim\b|Sim[A-Z]|(?i:simulat|ground_truth)")
+#: And the sim's own options, which the daemon's core leaves to the sim's plug-in.
+SIM_OPTIONS = re.compile(r"(?i:scene|demonstrator)|\bpace\b")
+VOCABULARY = {
+    "controller": re.compile(f"{SIM_WORDS.pattern}|{SIM_OPTIONS.pattern}"),
+    "learning": SIM_WORDS,
+    "vision": SIM_WORDS,
+}
 
 
-@pytest.mark.parametrize("package", ["controller", "learning", "vision"])
-def test_policies_never_read_sim_ground_truth(package: str) -> None:
-    """Only experiments (and the daemon's service that serves them) may ask the simulator for
-    ground truth: a policy sees what a real robot sees."""
-    allowed = {"controller/client.py", "controller/daemon/services.py"}
-    offenders = []
-    for path in (ROOT / package).rglob("*.py"):
-        rel = str(path.relative_to(ROOT))
-        if rel in allowed:
-            continue
-        text = path.read_text()
-        offenders += [f"{rel}: {word}" for word in SIM_ONLY if word in text]
-    assert not offenders, offenders
+def code_words(path: Path) -> list[tuple[int, str]]:
+    """(line, text) of every name and every string in ``path`` that is not a docstring."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    docstrings = {
+        id(node.body[0].value)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
+        and node.body
+        and isinstance(node.body[0], ast.Expr)
+        and isinstance(node.body[0].value, ast.Constant)
+    }
+    words: list[tuple[int, str]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            if id(node) not in docstrings:
+                words.append((node.lineno, node.value))
+        elif isinstance(node, ast.Name):
+            words.append((node.lineno, node.id))
+        elif isinstance(node, ast.Attribute):
+            words.append((node.lineno, node.attr))
+        elif isinstance(node, ast.FunctionDef | ast.ClassDef | ast.AsyncFunctionDef):
+            words.append((node.lineno, node.name))
+        elif isinstance(node, ast.arg):
+            words.append((node.lineno, node.arg))
+        elif isinstance(node, ast.keyword) and node.arg:
+            words.append((node.value.lineno, node.arg))
+        elif isinstance(node, ast.alias):
+            words.append((getattr(node, "lineno", 0), node.asname or node.name))
+    return words
+
+
+@pytest.mark.parametrize("package", sorted(VOCABULARY))
+def test_the_core_and_the_policies_know_no_sim_words(package: str) -> None:
+    """The sim is a plug-in: the daemon, its services, the loop, the generic client and the
+    policies never name a sim key, service or client method in their code (and so never ask
+    the simulator for ground truth: a policy sees what a real robot sees); the core does not
+    even name the sim's options."""
+    offenders = [
+        f"{path.relative_to(ROOT)}:{line}: {text!r}"
+        for path in (ROOT / package).rglob("*.py")
+        if not path.name.endswith("_pb2.py")
+        for line, text in code_words(path)
+        if VOCABULARY[package].search(text)
+    ]
+    assert not offenders, "\n".join(offenders)
+
+
+def test_the_vocabulary_check_catches_a_sim_word(tmp_path: Path) -> None:
+    bad = tmp_path / "policy.py"
+    bad.write_text(
+        '"""A docstring may say sim/reset."""\n'
+        'client.call("sim/reset", r, t)\ntruth = ext.ground_truth()\nopen_world(pace="fast")\n'
+    )
+    found = [text for _, text in code_words(bad) if VOCABULARY["controller"].search(text)]
+    assert found == ["sim/reset", "ground_truth", "pace"]

@@ -86,6 +86,8 @@ def test_the_handle_drawer_policy_opens_the_cabinet_door(
     cabinet_policy: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     argv = ["run", "--policy", str(cabinet_policy), "--scene", "cabinet_door", "--seed", "3"]
-    code = main([*argv, "--json"])
+    # The experiments' force limit (experiments/ral_worker.py says why not the daemon's 40 N):
+    # a trial that a safety stop ends fails, whatever state it left the door in.
+    code = main([*argv, "--json", "--max-force-n", "60"])
     outcome = json.loads(capsys.readouterr().out)
     assert outcome["open"] is True and code == 0, outcome

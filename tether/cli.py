@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering on the CPU
     args = build_parser().parse_args(argv)
+    _init_zenoh_log()
     try:
         return int(args.run(args) or 0)
     except KeyboardInterrupt:
@@ -33,6 +34,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"tether {args.command}: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _init_zenoh_log() -> None:
+    """zenoh's own log, from ``RUST_LOG`` (default: errors only)."""
+    try:
+        import zenoh
+    except ImportError:  # a command that never needs it may run without
+        return
+    zenoh.init_log_from_env_or("error")
 
 
 if __name__ == "__main__":

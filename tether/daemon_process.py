@@ -2,7 +2,9 @@
 integration tests).
 
 Each daemon listens on an endpoint of its own (a free loopback port by default), so several
-can run beside a user's daemon; clients reach it with ``transport``.
+can run beside a user's daemon; clients reach it with ``transport``. It is ready when its
+liveliness token (``@alive/daemon``) can be seen on that endpoint, which it declares once
+every service and topic is up: what a client waits for, not a line it happens to print.
 """
 
 from __future__ import annotations
@@ -18,9 +20,10 @@ import time
 from collections import deque
 from collections.abc import Sequence
 from types import TracebackType
+from typing import Any
 
-from controller.transport import TransportConfig
-from tether.commands.controller import READY_LINE
+from controller.protocol.keys import Keys
+from controller.transport import TlsSettings, TransportConfig
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -44,11 +47,18 @@ def free_endpoint() -> str:
 class DaemonProcess:
     """Args:
     args: Extra ``tether controller`` arguments (e.g. ``["--scene", "empty"]``).
-    endpoint: Where it listens (default: a free loopback port).
+    endpoint: Where it listens (default: a free loopback port; ``tls/...`` with ``--tls``).
+    client_tls: The identity a client (and the readiness check) connects with over TLS.
     """
 
-    def __init__(self, args: Sequence[str] = (), endpoint: str | None = None) -> None:
+    def __init__(
+        self,
+        args: Sequence[str] = (),
+        endpoint: str | None = None,
+        client_tls: TlsSettings | None = None,
+    ) -> None:
         self.endpoint = endpoint or free_endpoint()
+        self.client_tls = client_tls
         self.command = [
             sys.executable,
             "-m",
@@ -60,14 +70,14 @@ class DaemonProcess:
         ]
         self.process: subprocess.Popen[str] | None = None
         self.output: deque[str] = deque(maxlen=200)
-        self.ready_line = ""
         self.start_s = float("nan")
-        self._ready = threading.Event()
+        robot = args[list(args).index("--robot") + 1] if "--robot" in args else "panda"
+        self.keys = Keys(robot)
 
     @property
     def transport(self) -> TransportConfig:
         """How a client reaches this daemon."""
-        return TransportConfig(connect=(self.endpoint,))
+        return TransportConfig(connect=(self.endpoint,), tls=self.client_tls)
 
     @property
     def pid(self) -> int:
@@ -90,22 +100,24 @@ class DaemonProcess:
         )
         threading.Thread(target=self._read, name="daemon-output", daemon=True).start()
         deadline = time.monotonic() + timeout_s
-        while not self._ready.wait(0.05):
-            if self.process.poll() is not None or time.monotonic() > deadline:
-                self.kill()
-                tail = "\n".join(self.output)
-                raise RuntimeError(f"tether controller did not get ready:\n{tail}")
+        with self.transport.open("client") as session:
+            while not self._alive_in(session):
+                if self.process.poll() is not None or time.monotonic() > deadline:
+                    self.kill()
+                    tail = "\n".join(self.output)
+                    raise RuntimeError(f"tether controller did not get ready:\n{tail}")
+                time.sleep(0.05)
         self.start_s = time.perf_counter() - began
         return self
+
+    def _alive_in(self, session: Any) -> bool:
+        replies = session.liveliness().get(self.keys.alive_daemon, timeout=0.25)
+        return any(reply.ok is not None for reply in replies)
 
     def _read(self) -> None:
         assert self.process is not None and self.process.stdout is not None
         for raw in self.process.stdout:
-            line = raw.rstrip("\n")
-            self.output.append(line)
-            if line.startswith(READY_LINE):
-                self.ready_line = line
-                self._ready.set()
+            self.output.append(raw.rstrip("\n"))
 
     @property
     def alive(self) -> bool:

@@ -54,8 +54,10 @@ class CameraPublisher:
         depth: Output,
         info: Output,
         report: Callable[[str], None],
+        clock: Callable[[], float],
     ) -> None:
         self.camera = camera
+        self._clock = clock
         self._color, self._depth, self._info = color, depth, info
         self._report = report
         self._stop = threading.Event()
@@ -83,9 +85,9 @@ class CameraPublisher:
             self._publish(frame)
 
     def _publish(self, frame: RgbdFrame) -> None:
-        wall_ns = time.time_ns()
+        log_ns = round(self._clock() * 1e9)  # the loop's device clock: every topic's
         stamp = Timestamp()
-        stamp.FromNanoseconds(wall_ns)
+        stamp.FromNanoseconds(time.time_ns())
         i = frame.intrinsics
         color = RawImage(
             timestamp=stamp,
@@ -96,7 +98,7 @@ class CameraPublisher:
             step=3 * i.width,
             data=frame.color.tobytes(),
         )
-        self._color.put(color.SerializeToString(), wall_ns)
+        self._color.put(color.SerializeToString(), log_ns)
         depth = RawImage(
             timestamp=stamp,
             frame_id=FRAME_ID,
@@ -106,8 +108,8 @@ class CameraPublisher:
             step=2 * i.width,
             data=frame.depth.tobytes(),
         )
-        self._depth.put(depth.SerializeToString(), wall_ns)
-        self._info.put(calibration(i, stamp).SerializeToString(), wall_ns)
+        self._depth.put(depth.SerializeToString(), log_ns)
+        self._info.put(calibration(i, stamp).SerializeToString(), log_ns)
         self.frames += 1
 
     def close(self) -> None:

@@ -11,7 +11,6 @@ internal error of the loop.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -19,6 +18,7 @@ import numpy as np
 import zenoh
 from numpy.typing import NDArray
 
+from controller.daemon.requests import CLIENT_NAME
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import WireError, parse
 
@@ -27,8 +27,6 @@ M = TypeVar("M", pb.TwistCommand, pb.StopCommand)
 #: Deadline used when a command leaves it 0 [s], and the longest a client may ask for [s].
 DEFAULT_DEADLINE_S = 0.100
 MAX_DEADLINE_S = 1.0
-#: What a client may call itself (the same rule as the client library's names).
-CLIENT_NAME = re.compile(r"[A-Za-z0-9_-]{1,96}")
 
 
 class CommandError(WireError):

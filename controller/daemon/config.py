@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,19 +20,16 @@ class DeviceChoice:
 
     Attributes:
         backend: Registry name used for every device kind (ignored with ``hardware_config``).
-        scene, pace, seed: Sim world options (sim backend only).
+        options: The backend's own options, which its plug-in checks and hands to the
+            devices (``controller.daemon.plugins``; the sim's: scene, pace, seed, camera_hz).
         hardware_config: Path of a robot.toml.
-        camera: Open the camera (rendering costs CPU in sim).
-        camera_hz: Sim camera rate [Hz].
+        camera: Open the camera.
     """
 
-    backend: str = "sim"
-    scene: str = "empty"
-    pace: str = "realtime"
-    seed: int | None = 0
+    backend: str = "mock"  # `tether controller` picks its own default
+    options: Mapping[str, str | int | float | bool | None] = field(default_factory=dict)
     hardware_config: Path | None = None
     camera: bool = True
-    camera_hz: float = 15.0
 
 
 @dataclass(frozen=True)
@@ -79,10 +77,6 @@ class DaemonConfig:
             raise ValueError(f"realtime_priority: {self.realtime_priority} outside [0, 99]")
         if not 1e-6 <= self.switch_interval_s <= 0.1:
             raise ValueError(f"switch_interval_s: {self.switch_interval_s} outside [1e-6, 0.1]")
-        if self.devices.pace not in {"realtime", "fast"}:
-            raise ValueError(f"pace: {self.devices.pace!r} is not realtime or fast")
-        if not 0.0 < self.devices.camera_hz <= 30.0:
-            raise ValueError(f"camera_hz: {self.devices.camera_hz} outside (0, 30]")
 
     @property
     def keys(self) -> Keys:

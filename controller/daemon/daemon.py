@@ -19,6 +19,7 @@ that wakes up gives the interpreter lock back to the loop quickly.
 from __future__ import annotations
 
 import gc
+import logging
 import os
 import signal
 import sys
@@ -27,7 +28,6 @@ import time
 from collections import deque
 from collections.abc import Callable
 from types import FrameType
-from typing import Any
 
 import zenoh
 
@@ -38,15 +38,19 @@ from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.gripper import GripperService
 from controller.daemon.loop import ControlLoop
 from controller.daemon.modes import REQUESTABLE_MODES
+from controller.daemon.plugins import load_plugin
 from controller.daemon.publishers import StatePublisher, Topic, WrenchPublisher
 from controller.daemon.recorder import Recordings
 from controller.daemon.recording_files import RecordingFolder
 from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services
 from controller.daemon.skills.registry import skill_types
+from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES
 from controller.protocol.wire import PROTOCOL as VERSION
+from controller.transport import TransportConfig
 
+log = logging.getLogger(__name__)
 #: How often the janitor collects young reference cycles [s] (the automatic collector is
 #: off while the loop runs; a collection of the young generations takes well under 1 ms).
 COLLECT_PERIOD_S = 30.0
@@ -54,12 +58,35 @@ COLLECT_PERIOD_S = 30.0
 COMMAND_RING = 8
 
 
-class Daemon:
-    """Args: config: what to open and how. ``log``: where start-up and shutdown lines go."""
+def check_exposure(transport: TransportConfig, real_devices: bool) -> None:
+    """Refuse to expose a robot without mutual TLS: a daemon of real devices listens beyond
+    loopback only over TLS, and over TLS only on ``tls/`` endpoints (a ``tcp/`` link carries
+    no certificate, so access control would refuse all of it). Raises ValueError."""
+    endpoints = transport.endpoints("daemon")
+    if transport.tls is not None:
+        plain = [e for e in endpoints if not e.startswith("tls/")]
+        if plain:
+            raise ValueError(f"--listen: with --tls, listen on tls/ endpoints only, not {plain}")
+    elif real_devices:
+        exposed = [e for e in endpoints if not _loopback(e)]
+        if exposed:
+            raise ValueError(
+                f"--listen: a real robot's daemon listens beyond loopback ({', '.join(exposed)}) "
+                "only with mutual TLS: --tls NAME (docs/security.md)"
+            )
 
-    def __init__(self, config: DaemonConfig, log: Callable[[str], None] | None = None) -> None:
+
+def _loopback(endpoint: str) -> bool:
+    host = endpoint.partition("/")[2].rpartition(":")[0].strip("[]")
+    return host in {"localhost", "::1"} or host.startswith("127.")
+
+
+class Daemon:
+    """Args: config: what to open and how. Start-up and shutdown lines go to the
+    ``controller.daemon`` logger."""
+
+    def __init__(self, config: DaemonConfig) -> None:
         self.config = config
-        self._log = log or (lambda line: None)
         self._closers: list[Callable[[], object]] = []
         self.gripper: GripperService | None = None
         self.camera: CameraPublisher | None = None
@@ -75,8 +102,14 @@ class Daemon:
         began = time.perf_counter()
         cfg = self.config
         try:
-            self.devices: Devices = open_devices(cfg.devices, cfg.robot)
+            choice = cfg.devices
+            self.plugin = load_plugin(choice.backend)
+            self.devices: Devices = open_devices(choice, cfg.robot, self.plugin)
             self._closers.append(self.devices.close)
+            if choice.hardware_config is not None:  # the plug-in of the configured arm
+                self.plugin = load_plugin(self.devices.backends["arm"])
+            self.plugin.attach(self.devices)
+            check_exposure(cfg.transport, self.plugin.real_devices)
             self.session = cfg.transport.open("daemon")
             self._closers.append(self.session.close)
             self._refuse_a_second_daemon()
@@ -115,7 +148,7 @@ class Daemon:
         self.recording_folder = RecordingFolder(cfg.record_dir)
         self._closers.append(self.recordings.close_all)
         events_topic = self._topic("events")
-        self.events = EventPublisher(events_topic.put, lambda: self.loop.now_s)
+        self.events = EventPublisher(events_topic.put, self.device_now_s)
         state = StatePublisher(self._topic("state", express=True), cfg.state_decimation)
         wrench = (
             WrenchPublisher(self._topic("wrench", express=True), cfg.wrench_decimation)
@@ -124,7 +157,10 @@ class Daemon:
         )
         if devices.gripper is not None:
             self.gripper = GripperService(
-                devices.gripper, self._topic("gripper"), cfg.gripper_rate_hz
+                devices.gripper,
+                self._topic("gripper"),
+                cfg.gripper_rate_hz,
+                self.device_now_s,
             )
             self._closers.append(self.gripper.close)
         gripper = self.gripper
@@ -146,10 +182,9 @@ class Daemon:
             twist_sub,
             stop_sub,
             (keys.cmd_twist, keys.cmd_stop),
-            paced=not (devices.simulation is not None and cfg.devices.pace == "fast"),
+            paced=devices.arm.real_time,
             default_deadline_s=cfg.default_deadline_s,
-            # The mock arm's read_once returns at once; every other backend waits for its tick.
-            self_paced=devices.backends.get("arm") == "mock",
+            self_paced=devices.arm.paced_by_caller,
         )
         self.loop.start()
         self.services = Services(self, session)
@@ -161,6 +196,7 @@ class Daemon:
                 self._topic("camera/wrist/depth"),
                 self._topic("camera/wrist/info"),
                 lambda message: self.events.publish(Kind.INFO, "camera", message),
+                self.device_now_s,
             )
             self._closers.append(self.camera.close)
         self._clients = session.liveliness().declare_subscriber(
@@ -169,6 +205,11 @@ class Daemon:
         self._token: zenoh.LivelinessToken | None = session.liveliness().declare_token(
             keys.alive_daemon
         )
+
+    def device_now_s(self) -> float:
+        """The loop's device clock [s] (0 before the loop exists): every topic's log time."""
+        loop = getattr(self, "loop", None)
+        return 0.0 if loop is None else float(loop.now_s)
 
     def _on_client(self, sample: zenoh.Sample) -> None:
         name = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -218,7 +259,7 @@ class Daemon:
             self.collections.append((found, time.perf_counter() - began))
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        self._log(f"{signal.Signals(signum).name}: holding the robot and shutting down")
+        log.info("%s: holding the robot and shutting down", signal.Signals(signum).name)
         self.loop.request_stop()
 
     def stop(self) -> None:
@@ -231,7 +272,7 @@ class Daemon:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         except (PermissionError, OSError) as exc:
-            self._log(f"SCHED_FIFO {priority} refused ({exc}); running without it")
+            log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
             return 0
         return priority
 
@@ -253,52 +294,60 @@ class Daemon:
             try:
                 closer()
             except Exception as exc:  # keep closing the rest
-                self._log(f"while closing: {exc!r}")
+                log.warning("while closing: %r", exc)
 
     # -- descriptions -------------------------------------------------------------------------
     def publication_counts(self) -> dict[str, int]:
         return {name: topic.count for name, topic in self._topics.items()}
 
-    def info(self) -> dict[str, Any]:
+    def info(self) -> pb.InfoReply:
         cfg, keys, devices, loop = self.config, self.config.keys, self.devices, self.loop
-        sim = devices.simulation
-        return {
-            "protocol": VERSION,
-            "robot": cfg.robot,
-            "pid": os.getpid(),
-            "uptime_s": round(time.time() - self.started_at, 3),
-            "backends": devices.backends,
-            "simulation": None
-            if sim is None
-            else {"scene": sim.scene_name, "pace": cfg.devices.pace, "seed": cfg.devices.seed},
-            "mode": loop.mode.value,
-            "modes": [m.value for m in REQUESTABLE_MODES],
-            "active_skill": loop.runner.active_id,
-            "skills": sorted(skill_types()),
-            "services": self.services.names,
-            "topics": {name: cls.DESCRIPTOR.full_name for name, cls in TOPIC_TYPES.items()},
-            "keys": {"prefix": keys.prefix, "state": keys.state, "events": keys.events},
-            "state_rate_hz": 1000.0 / cfg.state_decimation,
-            "default_deadline_ms": cfg.default_deadline_s * 1e3,
-            "safety": cfg.safety.as_dict(),
-            "force_limit_active": devices.force_torque is not None,
-            "camera": None if self.camera is None else {"started": self.camera.started.is_set()},
-            "recordings": self.recordings.status(),
-            "record_dir": str(self.recording_folder.root),
-            "clients": sorted(self.clients),
-            "transport": cfg.transport.describe(),
-            "threads": sorted(t.name for t in threading.enumerate()),
-        }
+        transport = cfg.transport.describe("daemon")
+        safety = cfg.safety.as_dict()
+        workspace = safety.pop("workspace")
+        assert isinstance(workspace, dict)
+        return pb.InfoReply(
+            protocol=VERSION,
+            robot=cfg.robot,
+            pid=os.getpid(),
+            uptime_s=round(time.time() - self.started_at, 3),
+            backends=devices.backends,
+            mode=loop.mode.value,
+            modes=[m.value for m in REQUESTABLE_MODES],
+            active_skill=loop.runner.active_id,
+            skills=sorted(skill_types()),
+            services=self.services.names,
+            topics={name: cls.DESCRIPTOR.full_name for name, cls in TOPIC_TYPES.items()},
+            key_prefix=keys.prefix,
+            state_rate_hz=1000.0 / cfg.state_decimation,
+            default_deadline_ms=cfg.default_deadline_s * 1e3,
+            safety=pb.SafetyLimits(
+                workspace_lower_m=workspace["lower_m"],
+                workspace_upper_m=workspace["upper_m"],
+                **safety,  # type: ignore[arg-type]
+            ),
+            force_limit_active=devices.force_torque is not None,
+            camera_started=self.camera is not None and self.camera.started.is_set(),
+            recordings=[pb.RecordingStatus(**r) for r in self.recordings.status()],  # type: ignore[arg-type]
+            record_dir=str(self.recording_folder.root),
+            clients=sorted(self.clients),
+            transport=pb.TransportInfo(
+                config_file=transport["config_file"] or "",  # type: ignore[arg-type]
+                listen=transport["listen"],  # type: ignore[arg-type]
+                connect=transport["connect"],  # type: ignore[arg-type]
+                multicast_scouting=bool(transport["multicast_scouting"]),
+            ),
+            threads=sorted(t.name for t in threading.enumerate()),
+            backend_info=self.plugin.info(),
+            backend_options={k: str(v) for k, v in cfg.devices.options.items()},
+        )
 
     def recording_metadata(self, client: str) -> dict[str, str]:
-        sim = self.devices.simulation
         return {
             "robot": self.config.robot,
             "protocol": VERSION,
             "backends": ",".join(f"{k}={v}" for k, v in self.devices.backends.items()),
-            "scene": "" if sim is None else sim.scene_name,
-            "pace": self.config.devices.pace,
-            "seed": str(self.config.devices.seed),
+            **self.plugin.recording_metadata(),
             "started_unix_s": f"{time.time():.6f}",
             "requested_by": client,
         }

@@ -1,26 +1,28 @@
 """Opening the daemon's devices by backend name, through ``drivers.registry`` only.
 
 ``--backend NAME`` opens every device kind that backend provides (``sim`` and ``mock`` provide
-all four; ``franka`` the arm and the hand). ``--config robot.toml`` (``drivers.config``) names a
-backend and its parameters per device. Only the arm is required; without an F/T sensor the
-contact-force limit cannot act, and the daemon says so in ``srv/info``.
+all four; ``franka`` the arm and the hand), with the constructor arguments its plug-in makes
+of the backend's options (``controller.daemon.plugins``). ``--config robot.toml``
+(``drivers.config``) names a backend and its parameters per device. Only the arm is required;
+without an F/T sensor the contact-force limit cannot act, and the daemon says so in
+``srv/info``.
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from controller.daemon.config import DeviceChoice
+from controller.daemon.config_file import hardware_tables
+from controller.daemon.plugins import DaemonPlugin
 from drivers.arm import Arm
 from drivers.camera import RgbdCamera
+from drivers.config import ConfigError, parse_hardware_config
 from drivers.device import Device
 from drivers.force_torque import ForceTorqueSensor
 from drivers.gripper import Gripper
 from drivers.registry import backends, create
-from drivers.simulation import SimulationControl
 
 KINDS = ("arm", "gripper", "force_torque", "camera")
 
@@ -36,11 +38,6 @@ class Devices:
     backends: dict[str, str] = field(default_factory=dict)
     robot: str | None = None  # from robot.toml, if one was given
 
-    @property
-    def simulation(self) -> SimulationControl | None:
-        """The arm's simulation capability (reset, scenes, ground truth), if it has one."""
-        return self.arm if isinstance(self.arm, SimulationControl) else None
-
     def close(self) -> None:
         for device in (self.camera, self.force_torque, self.gripper, self.arm):
             if device is not None and device.is_connected:
@@ -50,17 +47,12 @@ class Devices:
                     continue
 
 
-def _sim_options(choice: DeviceChoice, kind: str, world: str) -> dict[str, Any]:
-    if kind == "arm":
-        return {"world": world, "scene": choice.scene, "pace": choice.pace, "seed": choice.seed}
-    if kind == "camera":
-        return {"world": world, "rate_hz": choice.camera_hz}
-    return {"world": world}
-
-
-def _construct(choice: DeviceChoice, robot: str) -> tuple[dict[str, Device], str | None]:
+def _construct(
+    choice: DeviceChoice, robot: str, plugin: DaemonPlugin
+) -> tuple[dict[str, Device], str | None]:
     if choice.hardware_config is not None:
         return _from_hardware_config(choice.hardware_config, choice.camera)
+    options = plugin.check_options(choice.options)
     made: dict[str, Device] = {}
     for kind in KINDS:
         if kind == "camera" and not choice.camera:
@@ -72,19 +64,16 @@ def _construct(choice: DeviceChoice, robot: str) -> tuple[dict[str, Device], str
                     f"available: {', '.join(sorted(backends('arm')))}"
                 )
             continue
-        options = _sim_options(choice, kind, f"daemon-{robot}") if choice.backend == "sim" else {}
-        made[kind] = create(kind, choice.backend, **options)
+        made[kind] = create(kind, choice.backend, **plugin.device_options(kind, options, robot))
     return made, None
 
 
 def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], str | None]:
+    """The devices of a daemon file's device tables (a robot.toml, ``drivers.config``)."""
     try:
-        config_module = importlib.import_module("drivers.config")
-    except ImportError:
-        raise ValueError(
-            "--config: robot.toml support needs drivers/config.py, which this checkout lacks"
-        ) from None
-    config = config_module.load_hardware_config(path)
+        config = parse_hardware_config(hardware_tables(path), str(path))
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.reason, path) from None
     made = {}
     for kind in KINDS:
         if kind in config.devices and (kind != "camera" or camera):
@@ -94,10 +83,10 @@ def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], 
     return made, str(config.robot)
 
 
-def open_devices(choice: DeviceChoice, robot: str) -> Devices:
+def open_devices(choice: DeviceChoice, robot: str, plugin: DaemonPlugin | None = None) -> Devices:
     """Construct and connect the devices (the camera is left for its thread). Raises
     ValueError for a bad choice and DriverError if a device fails to connect."""
-    made, configured_robot = _construct(choice, robot)
+    made, configured_robot = _construct(choice, robot, plugin or DaemonPlugin())
     opened: list[Device] = []
     try:
         for kind in ("arm", "gripper", "force_torque"):

@@ -1,28 +1,31 @@
 """Queries to ``srv/*``: checked, routed to a lane, answered once, whatever happens.
 
+Each service takes its own request message and answers its own reply message
+(``tether.proto``); a refused request is answered with an ``Error`` as a zenoh error reply.
+
 One pull-mode queryable on ``srv/**`` feeds a dispatcher thread, which hands each query to the
 worker pool of its service's lane:
 
 - ``stop`` has a lane of its own, so a stop never queues behind other work;
 - ``quick`` services touch the loop for a tick or read state (a few ms, bounded by
   ``LOOP_TIMEOUT_S``);
-- ``slow`` ones may take seconds (a gripper move, a scene load, a recording stopped at a
+- ``slow`` ones may take seconds (a gripper move, a world reload, a recording stopped at a
   device time), each with a bounded wait of its own.
 
 Each lane takes at most its ``in_flight`` queries at once and answers "busy" beyond that, so a
 flood of slow requests costs bounded threads and memory and never starves the other lanes.
 
 A request is checked before its handler runs (``controller.protocol.wire``: its encoding, the
-protocol version, the bytes, unknown fields; then its JSON fields by the handler). A malformed
-request, an unknown service or field, a bad value or a refused action gets
-``Reply(ok=False, error, error_field)`` and a REJECTED event; nothing of it is applied. A query
-on a key that is no service (a wildcard such as ``srv/skill/*``) gets the same Reply as an
-error reply, which zenoh delivers whatever the query's key.
+protocol version, the bytes, unknown fields; its ``client``; then its values by the handler).
+Every request names its client in its last field (15), so a request cut short, or an empty
+or random payload that happens to parse, is refused rather than run with defaults. A malformed
+request, an unknown service, a bad value or a refused action gets an ``Error`` naming the field
+and a REJECTED event; nothing of it is applied. Error replies carry no key, so zenoh delivers
+them whatever the query's key: a wildcard such as ``srv/skill/*`` gets its answer too.
 """
 
 from __future__ import annotations
 
-import json
 import threading
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
@@ -30,18 +33,20 @@ from dataclasses import dataclass
 from typing import Any
 
 import zenoh
+from google.protobuf.message import Message
 
 from controller.daemon.events import EventPublisher
 from controller.daemon.loop import LoopError
-from controller.daemon.requests import Fields, RequestError, decode_request
+from controller.daemon.requests import RequestError, decode_request
 from controller.daemon.skills.base import SkillSpecError
 from controller.protocol import tether_pb2 as pb
-from controller.protocol.wire import encoding_of
+from controller.protocol.wire import WireError, encoding_of
 from drivers.errors import DriverError
 
-Handler = Callable[[str, Fields], dict[str, Any]]
+#: A service handler: the checked request in, the reply out (raises to refuse).
+Handler = Callable[[Any], Message]
 #: Errors that mean "this request was refused" (anything else is a bug of ours).
-REFUSALS = (RequestError, SkillSpecError, LoopError, ValueError, TimeoutError)
+REFUSALS = (RequestError, WireError, SkillSpecError, LoopError, ValueError, TimeoutError)
 #: Query channel capacity: the dispatcher empties it at once, so it only absorbs bursts.
 QUERY_CHANNEL = 64
 
@@ -64,7 +69,10 @@ LANES: dict[str, Lane] = {
 
 @dataclass(frozen=True)
 class Service:
+    """``handler`` takes a checked ``request`` message (its ``client`` says who asks)."""
+
     handler: Handler
+    request: type[Message]
     lane: str = "quick"
 
 
@@ -119,12 +127,15 @@ class Dispatcher:
             key = str(query.key_expr)
             name = key.removeprefix(self._prefix) if key.startswith(self._prefix) else ""
             if not name or any(c in name for c in "*$"):
-                self._answer_error(query, f"{key} is not a service key; services: {self._list()}")
+                reason = f"{key} is not a service key; services: {self._list()}"
+                self._answer_error(query, "srv/unknown", RequestError("key", reason))
                 continue
             service = self._services.get(name)
             pool = self._pools[service.lane if service is not None else "quick"]
             if not pool.slots.acquire(blocking=False):
-                self._reply(query, key, error=RequestError("", "busy: too many requests in flight"))
+                self._answer_error(
+                    query, "srv/" + name, RequestError("", "busy: too many requests")
+                )
                 continue
             try:
                 pool.executor.submit(self._handle, query, key, name, service, pool)
@@ -138,56 +149,43 @@ class Dispatcher:
     def _handle(
         self, query: zenoh.Query, key: str, name: str, service: Service | None, pool: _Pool
     ) -> None:
+        source = f"srv/{name}" if service is not None else "srv/unknown"
         try:
-            source = f"srv/{name}" if service is not None else "srv/unknown"
             try:
                 if service is None:
                     raise RequestError("service", f"no service {name!r}; services: {self._list()}")
                 payload = query.payload.to_bytes() if query.payload is not None else b""
-                client, data = decode_request(payload, query.encoding)
-                result = service.handler(client, Fields(data))
+                request = decode_request(service.request, payload, query.encoding)
+                reply = service.handler(request)
             except DriverError as exc:
-                self._reply(query, key, error=RequestError(getattr(exc, "field", ""), str(exc)))
+                self._answer_error(query, "", RequestError(getattr(exc, "field", ""), str(exc)))
                 return
             except REFUSALS as exc:
                 field = str(getattr(exc, "field", "") or "")
                 reason = getattr(exc, "reason", None) or str(exc) or type(exc).__name__
-                self._events.reject(source, field, reason)
-                self._reply(query, key, error=RequestError(field, reason))
+                self._answer_error(query, source, RequestError(field, reason))
                 return
-            self._reply(query, key, result=result)
+            self._answer(query, key, reply)
         except Exception as exc:  # a bug in one service must not take the dispatcher down
-            self._reply(query, key, error=RequestError("", f"internal error: {exc!r}"))
+            self._answer_error(query, "", RequestError("", f"internal error: {exc!r}"))
         finally:
             pool.slots.release()
 
-    def _reply(
-        self,
-        query: zenoh.Query,
-        key: str,
-        result: dict[str, Any] | None = None,
-        error: RequestError | None = None,
-    ) -> None:
-        if error is not None:
-            reply = pb.Reply(ok=False, error=str(error), error_field=error.field)
-        else:
-            data = result.pop("_data", b"") if result else b""
-            reply = pb.Reply(
-                ok=True, payload_json=json.dumps(result or {}, default=_jsonable), data=data
-            )
+    def _answer(self, query: zenoh.Query, key: str, reply: Message) -> None:
         try:
-            query.reply(key, reply.SerializeToString(), encoding=encoding_of(pb.Reply))
+            query.reply(key, reply.SerializeToString(), encoding=encoding_of(type(reply)))
         except zenoh.ZError:
             pass  # the querier went away
         finally:
             query.drop()
 
-    def _answer_error(self, query: zenoh.Query, reason: str) -> None:
-        """An error reply (no key: it reaches the querier whatever key it asked on)."""
-        self._events.reject("srv/unknown", "key", reason)
-        reply = pb.Reply(ok=False, error=f"key: {reason}", error_field="key")
+    def _answer_error(self, query: zenoh.Query, source: str, error: RequestError) -> None:
+        """An Error as a zenoh error reply, and a REJECTED event from ``source`` (if any)."""
+        if source:
+            self._events.reject(source, error.field, error.reason)
+        message = pb.Error(reason=error.reason, field=error.field)
         try:
-            query.reply_err(reply.SerializeToString(), encoding=encoding_of(pb.Reply))
+            query.reply_err(message.SerializeToString(), encoding=encoding_of(pb.Error))
         except zenoh.ZError:
             pass
         finally:
@@ -198,11 +196,3 @@ class Dispatcher:
         self._thread.join(2.0)
         for pool in self._pools.values():
             pool.executor.shutdown(wait=False, cancel_futures=True)
-
-
-def _jsonable(value: object) -> object:
-    """JSON fallback for numpy scalars and arrays in service answers."""
-    tolist = getattr(value, "tolist", None)
-    if callable(tolist):
-        return tolist()
-    return str(value)

@@ -35,7 +35,8 @@ def _json(details: Mapping[str, Any] | None) -> str:
 
 class EventPublisher:
     """Args:
-    sink: Called with (serialized Event, wall time [ns]) for each event (zenoh put, recorder).
+    sink: Called with (serialized Event, device time [ns]) for each event (zenoh put,
+        recorder).
     clock: Device clock [s] for the event header.
     """
 
@@ -59,9 +60,9 @@ class EventPublisher:
         """``time_s``: the device time the event happened at (default: now)."""
         with self._lock:
             self._seq += 1
-            wall_ns = time.time_ns()
+            device_s = self._clock() if time_s is None else time_s
             event = pb.Event(
-                header=header(self._seq, self._clock() if time_s is None else time_s, wall_ns),
+                header=header(self._seq, device_s, time.time_ns()),
                 kind=kind,  # type: ignore[arg-type]
                 source=source,
                 message=message,
@@ -69,7 +70,7 @@ class EventPublisher:
             )
             data = event.SerializeToString()
             self.published += 1
-        self._sink(data, wall_ns)
+        self._sink(data, round(device_s * 1e9))
 
     def reject(
         self, source: str, field: str, reason: str, extra: Mapping[str, Any] | None = None

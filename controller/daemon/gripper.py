@@ -44,8 +44,15 @@ class GripperService:
     rate_hz: State polling rate [Hz].
     """
 
-    def __init__(self, gripper: Gripper, topic: Output, rate_hz: float = 50.0) -> None:
+    def __init__(
+        self,
+        gripper: Gripper,
+        topic: Output,
+        rate_hz: float = 50.0,
+        clock: Callable[[], float] = lambda: 0.0,
+    ) -> None:
         self.gripper = gripper
+        self._clock = clock
         self._topic = topic
         self._period = 1.0 / rate_hz
         self.width_m = math.nan
@@ -122,15 +129,14 @@ class GripperService:
             if s is not None:
                 self.width_m = s.width_m
                 self._seq += 1
-                wall_ns = time.time_ns()
                 msg = pb.GripperState(
                     header=pb.Header(seq=self._seq, time_s=s.time_s),
                     width_m=s.width_m,
                     is_grasped=s.is_grasped,
                     is_moving=s.is_moving,
                 )
-                msg.header.stamp.FromNanoseconds(wall_ns)
-                self._topic.put(msg.SerializeToString(), wall_ns)
+                msg.header.stamp.FromNanoseconds(time.time_ns())
+                self._topic.put(msg.SerializeToString(), round(self._clock() * 1e9))
             delay = next_time - time.perf_counter()
             if delay > 0:
                 self._stop.wait(delay)

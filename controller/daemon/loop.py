@@ -348,7 +348,7 @@ class ControlLoop:
             self._timed.pop(0)[1](self)
         self._drain_commands(tick)
         self._drain_inbox()
-        if self._skip_rest:  # the world was reset or reloaded under this tick's state
+        if self._skip_rest:  # the devices' state changed under this tick's (``resync``)
             self.timing.tick_finished(time.perf_counter())
             return
         expiry = self.watchdog.check(state.time_s)
@@ -540,7 +540,7 @@ class ControlLoop:
             reason = "malformed stop command"
         else:
             if self._recordings.active:
-                self._recordings.offer(self._stop_key, payload, time.time_ns())
+                self._recordings.offer(self._stop_key, payload, round(self.now_s * 1e9))
         self.stop_motion(f"stop: {reason}" if reason else "stop")
 
     def _on_twist(self, payload: bytes, encoding: Any, tick: Tick | None) -> None:
@@ -603,7 +603,7 @@ class ControlLoop:
         self.watchdog.accept(target.client, target.seq, now, target.deadline_s - max(age_s, 0.0))
         self._latency_stamp_ns = target.stamp_ns
         if self._recordings.active:
-            self._recordings.offer(self._twist_key, payload, time.time_ns())
+            self._recordings.offer(self._twist_key, payload, round(now * 1e9))
 
     def stop_motion(self, reason: str) -> None:
         """End any skill or twist and hold where the robot is (loop thread)."""
@@ -779,17 +779,18 @@ class ControlLoop:
             )
         self.timing.tick_finished(time.perf_counter())
 
-    # -- simulation ---------------------------------------------------------------------------
+    # -- the world changed under the loop -------------------------------------------------------
     def teach_damping(self) -> NDArray[np.float64]:
         """Joint damping (7,) [Nm s/rad] of teach mode (what a demonstrator feels)."""
         return TEACH_DAMPING.copy()
 
-    def after_world_change(self) -> int:
-        """After a sim reset or scene change (loop thread): forget everything tied to the old
+    def resync(self, reason: str) -> int:
+        """After the devices' state changed under the loop (a backend reset its world, an
+        operator put a mechanism back; loop thread): forget everything tied to the old
         state, and hold at the new one from the next tick. Returns the ``seq`` of the last
-        state published before the change: every later one shows the new world."""
+        state published before: every later one shows the new state."""
         if self.runner.plan is not None:
-            self._finish_skill(SkillStatus.ABORTED, "simulation reset")
+            self._finish_skill(SkillStatus.ABORTED, reason)
         self.safety.reset()
         self.watchdog.disarm()
         self._bind_frames()
@@ -798,5 +799,5 @@ class ControlLoop:
         self.tick = None
         self._skip_rest = True
         if self.mode is not Mode.STOPPED:
-            self._set_mode(Mode.HOLD, "simulation reset", None)
+            self._set_mode(Mode.HOLD, reason, None)
         return self._state_pub.last_seq

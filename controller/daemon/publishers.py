@@ -19,11 +19,18 @@ from numpy.typing import NDArray
 
 from controller.daemon.recorder import Recordings
 from controller.protocol import tether_pb2 as pb
-from controller.protocol.codec import quaternion_xyzw
 from controller.protocol.wire import encoding_of
 from controller.streams import matched
 from drivers.arm import ArmState
 from drivers.force_torque import WrenchSample
+from drivers.spatial import quat_xyzw_from_matrix
+
+
+def device_ns(time_s: float) -> int:
+    """A device time [s] as the log time of a recording [ns]: recordings run on the device
+    clock, so a fast-pace sim's plays on the sim's timeline (the headers keep the wall
+    clock)."""
+    return round(time_s * 1e9)
 
 
 class Output(Protocol):
@@ -33,7 +40,9 @@ class Output(Protocol):
     def wanted(self) -> bool:
         """Whether anyone takes the messages: building one nobody reads costs ~10 µs a tick."""
 
-    def put(self, data: bytes, wall_ns: int) -> None: ...
+    def put(self, data: bytes, log_ns: int) -> None:
+        """Send ``data``; ``log_ns`` is the device clock of the message [ns] (its MCAP
+        log time)."""
 
 
 class Topic:
@@ -58,11 +67,11 @@ class Topic:
         self._recordings = recordings
         self.count = 0
 
-    def put(self, data: bytes, wall_ns: int) -> None:
+    def put(self, data: bytes, log_ns: int) -> None:
         self._publisher.put(data)
         self.count += 1
         if self._recordings.active:
-            self._recordings.offer(self.key, data, wall_ns)
+            self._recordings.offer(self.key, data, log_ns)
 
     @property
     def has_subscribers(self) -> bool:
@@ -131,7 +140,7 @@ class StatePublisher:
             return
         self._seq += 1
         pose = state.ee_pose
-        qx, qy, qz, qw = quaternion_xyzw(pose[:3, :3])
+        qx, qy, qz, qw = quat_xyzw_from_matrix(pose[:3, :3])
         px, py, pz = pose[:3, 3].tolist()
         fx, fy, fz, tx, ty, tz = wrench_base.tolist()
         msg = pb.ArmState(
@@ -153,9 +162,8 @@ class StatePublisher:
             errors=list(state.errors) + list(errors),
         )
         # Stamped last, just before serialising: the stamp is the publication time.
-        wall_ns = time.time_ns()
-        msg.header.stamp.FromNanoseconds(wall_ns)
-        self.topic.put(msg.SerializeToString(), wall_ns)
+        msg.header.stamp.FromNanoseconds(time.time_ns())
+        self.topic.put(msg.SerializeToString(), device_ns(state.time_s))
 
 
 class WrenchPublisher:
@@ -187,6 +195,5 @@ class WrenchPublisher:
             torque=pb.Vector3(x=tx, y=ty, z=tz),
             frame_id="ft_sensor",
         )
-        wall_ns = time.time_ns()
-        msg.header.stamp.FromNanoseconds(wall_ns)
-        self.topic.put(msg.SerializeToString(), wall_ns)
+        msg.header.stamp.FromNanoseconds(time.time_ns())
+        self.topic.put(msg.SerializeToString(), device_ns(sample.time_s))

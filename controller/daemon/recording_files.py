@@ -48,10 +48,10 @@ class RecordingFolder:
             raise RequestError(field, f"{name!r} leads out of the recordings folder")
         return path
 
-    def listing(self) -> list[dict[str, object]]:
-        """The finished and running recordings in the folder, with their sizes [bytes]."""
+    def listing(self) -> list[tuple[str, int]]:
+        """(name, size [bytes]) of the finished and running recordings in the folder."""
         return [
-            {"name": p.name, "bytes": p.stat().st_size}
+            (p.name, p.stat().st_size)
             for p in sorted(self.root.glob("*.mcap"))
             if p.is_file() and not p.is_symlink()
         ]

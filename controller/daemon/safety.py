@@ -205,7 +205,7 @@ class SafetyMonitor:
         return tuple(self._tripped)
 
     def reset(self) -> None:
-        """Forget tripped conditions (after a sim reset or scene change)."""
+        """Forget tripped conditions (after the world changed under the loop)."""
         self._tripped.clear()
         self._force_over = 0
 

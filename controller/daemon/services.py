@@ -1,79 +1,46 @@
-"""The ``srv/*`` services: each takes a ``Request`` and answers a ``Reply``.
+"""The daemon's own ``srv/*`` services, each with its request and reply message (``tether.proto``).
 
 ``controller.daemon.dispatch`` checks each query, routes it to its service's lane and answers
-it; the handlers here read their fields and act. Anything that touches the arm's control runs
-on the loop thread through ``ControlLoop.call``, with a bounded wait: a request the loop has
-not taken by then is withdrawn, never applied late.
-
-Services (payload fields in brackets, ``?`` optional) and their lanes:
-
-=================  ============================================================== =======
-info               robot, devices, keys, limits, skills, mode, recordings, clients quick
-time               the daemon's wall clock [ns] and device clock [s]               quick
-stats              loop timing, latency, memory [reset?]                           quick
-mode               switch mode [mode: idle|teach|hold|twist]                       quick
-stop               end any motion and hold [reason?]                               stop
-skill/start        [skill: {type, id?, timeout_s?, max_force_n?, params?}]         quick
-skill/abort        [id?]                                                           quick
-skill/status       [id?]                                                           quick
-gripper            [action: homing|move|grasp|stop, width_m, speed_m_per_s?,      gripper
-                   force_n?, epsilon_inner_m?, epsilon_outer_m?, timeout_s?]
-record/start       [name, topics?, metadata?, overwrite?]                          quick
-record/stop        [name?, metadata?, at_time_s?]  (metadata known only at the     slow
-                   end; stop at a device time, at most MAX_STOP_AHEAD_S ahead)
-record/status      running recordings, and the files in the folder                 quick
-record/fetch       [name, offset?, length?] a piece of a finished recording        quick
-ft/bias            [samples?]                                                      slow
-sim/reset          [seed?]                      (sim backends only)                quick
-sim/scene          [scene?, seed?]              (sim backends only)                slow
-                   both answer ``state_seq``: the states after it show the new world
-sim/demonstrate    [style, seed?, name, topics?, metadata?]  reset, teach, record   slow
-sim/demonstrator   status of the simulated demonstrator (active, done, opened)     quick
-sim/ground_truth                                (sim only; never for policies)     quick
-=================  ============================================================== =======
-
-Recordings take a name in the daemon's recordings folder, never a path
-(``controller.daemon.recording_files``).
+it; the handlers here check values and act. Anything that touches the arm's control runs on
+the loop thread through ``ControlLoop.call``, with a bounded wait: a request the loop has not
+taken by then is withdrawn, never applied late. docs/protocol.md lists every service with its
+fields and lane; recordings are in ``recording_services``, and a backend plug-in adds services
+of its own (``controller.daemon.plugins``).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import queue
 import resource
 import threading
 import time
-from concurrent.futures import Future
-from pathlib import Path
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import zenoh
 
-from controller.daemon.dispatch import Dispatcher, Lane, Service
+from controller.daemon.dispatch import Dispatcher, Handler, Lane, Service
 from controller.daemon.events import Kind
 from controller.daemon.gripper import GripperCommand
 from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import REQUESTABLE_MODES, Mode
-from controller.daemon.recording_files import MAX_PIECE_BYTES
-from controller.daemon.requests import Fields, RequestError
+from controller.daemon.recording_services import LOOP_TIMEOUT_S, RecordingServices, status_reply
+from controller.daemon.requests import RequestError, choice, given, integer, number, text
 from controller.daemon.skills.base import SkillSpecError
 from controller.daemon.skills.registry import build_skill
-from controller.protocol.topics import TOPIC_TYPES, resolve_topics
-from drivers.arm import ControlMode
+from controller.protocol import tether_pb2 as pb
+from controller.protocol.codec import vector3
+from controller.protocol.services import SERVICES
 
 if TYPE_CHECKING:
     from controller.daemon.daemon import Daemon
 
-#: How long a service waits for the loop to take its request [s].
-LOOP_TIMEOUT_S = 5.0
-#: Scene loads compile a model and restart the renderer.
-SCENE_TIMEOUT_S = 60.0
-#: How far ahead of the device clock a recording may be stopped [s], and how long (wall
-#: clock) a stop waits for that time before it gives up and leaves the recording running [s].
-MAX_STOP_AHEAD_S = 30.0
-RECORD_STOP_TIMEOUT_S = 45.0
 #: The gripper's lane: one worker may wait out a move while another takes a stop.
 GRIPPER_LANE = Lane(workers=2, in_flight=4)
+#: How long a world reset waits for an operator [s].
+OPERATOR_TIMEOUT_S = 120.0
 
 
 def rss_mb() -> dict[str, float]:
@@ -88,52 +55,61 @@ def rss_mb() -> dict[str, float]:
     return {"rss_mb": round(current, 1), "peak_rss_mb": round(peak, 1)}
 
 
-def _metadata_records(metadata: dict[str, Any]) -> dict[str, dict[str, str]]:
-    """A request's ``metadata`` field as MCAP metadata records (name -> strings)."""
-    records: dict[str, dict[str, str]] = {}
-    for name, record in metadata.items():
-        if not isinstance(record, dict):
-            raise RequestError(f"metadata.{name}", "expected an object of strings")
-        records[str(name)] = {str(k): str(v) for k, v in record.items()}
-    return records
+def _percentiles(values: Mapping[str, Any]) -> pb.Percentiles:
+    return pb.Percentiles(**{k: v for k, v in values.items() if v is not None})
+
+
+def skill_record(record: Mapping[str, Any]) -> pb.SkillRecord:
+    """A skill run's record (``SkillRecord.as_dict``) as its message."""
+    ended = record.get("ended_s")
+    return pb.SkillRecord(
+        id=str(record["id"]),
+        type=str(record["type"]),
+        status=str(record["status"]),
+        message=str(record["message"]),
+        result_json=json.dumps(record.get("result") or {}, default=_jsonable),
+        started_s=float(record["started_s"]),
+        ended_s=None if ended is None else float(ended),
+        summary_json=json.dumps(record.get("skill") or {}, default=_jsonable),
+    )
 
 
 class Services:
-    """Args: daemon: the running daemon (devices, loop, recordings, config)."""
+    """Args: daemon: the running daemon (devices, loop, recordings, config, plug-in)."""
 
     def __init__(self, daemon: Daemon, session: zenoh.Session) -> None:
         self.daemon = daemon
         self.loop: ControlLoop = daemon.loop
-        self._demo_lock = threading.Lock()
-        self._demo_events_sent = 0
-        services: dict[str, Service] = {
-            "info": Service(self.info),
-            "time": Service(self.time),
-            "stats": Service(self.stats),
-            "mode": Service(self.mode),
-            "stop": Service(self.stop, "stop"),
-            "skill/start": Service(self.skill_start),
-            "skill/abort": Service(self.skill_abort),
-            "skill/status": Service(self.skill_status),
-            "gripper": Service(self.gripper, "gripper"),
-            "record/start": Service(self.record_start),
-            "record/stop": Service(self.record_stop, "slow"),
-            "record/status": Service(self.record_status),
-            "record/fetch": Service(self.record_fetch),
-            "ft/bias": Service(self.ft_bias, "slow"),
+        self.recording = RecordingServices(daemon)
+        self._operator_done = threading.Event()
+        self._operator_asked = False
+        handlers: dict[str, tuple[Handler, str]] = {
+            "info": (self.info, "quick"),
+            "time": (self.time, "quick"),
+            "stats": (self.stats, "quick"),
+            "mode": (self.mode, "quick"),
+            "stop": (self.stop, "stop"),
+            "skill/start": (self.skill_start, "quick"),
+            "skill/abort": (self.skill_abort, "quick"),
+            "skill/status": (self.skill_status, "quick"),
+            "gripper": (self.gripper, "gripper"),
+            "ft/bias": (self.ft_bias, "slow"),
+            "world/reset": (self.world_reset, "slow"),
+            "operator/done": (self.operator_done, "quick"),
+            **self.recording.handlers(),
         }
-        if daemon.devices.simulation is not None:
-            services |= {
-                "sim/reset": Service(self.sim_reset),
-                "sim/scene": Service(self.sim_scene, "slow"),
-                "sim/ground_truth": Service(self.sim_ground_truth),
-                "sim/demonstrate": Service(self.sim_demonstrate, "slow"),
-                "sim/demonstrator": Service(self.sim_demonstrator),
-            }
+        services = {
+            name: Service(handler, SERVICES[name][0], lane)
+            for name, (handler, lane) in handlers.items()
+        }
+        plugin_services = dict(daemon.plugin.services(daemon))
+        clash = set(plugin_services) & set(services)
+        if clash:
+            raise ValueError(f"plug-in: services {sorted(clash)} are the daemon's own")
         self._dispatcher = Dispatcher(
             session,
             daemon.config.keys.srv(""),
-            services,
+            services | plugin_services,
             daemon.events,
             extra_lanes={"gripper": GRIPPER_LANE},
         )
@@ -146,120 +122,120 @@ class Services:
         self._dispatcher.close()
 
     # -- information --------------------------------------------------------------------------
-    def info(self, client: str, f: Fields) -> dict[str, Any]:
-        f.finish()
+    def info(self, request: pb.InfoRequest) -> pb.InfoReply:
         return self.daemon.info()
 
-    def time(self, client: str, f: Fields) -> dict[str, Any]:
+    def time(self, request: pb.TimeRequest) -> pb.TimeReply:
         """The clocks now: a client on another host estimates its offset from the wall clock
         (half the round trip is the error), and stamps its twists in the daemon's clock."""
-        f.finish()
-        return {"wall_ns": time.time_ns(), "device_time_s": self.loop.now_s}
+        return pb.TimeReply(wall_ns=time.time_ns(), device_time_s=self.loop.now_s)
 
-    def stats(self, client: str, f: Fields) -> dict[str, Any]:
-        reset = f.boolean("reset", False)
-        f.finish()
-        report = self.loop.timing.report() | rss_mb()
-        report["recordings"] = self.daemon.recordings.status()
-        report["published"] = self.daemon.publication_counts()
-        report["events"] = self.daemon.events.published
-        report["cycle_collections"] = [
-            {"freed": n, "ms": round(s * 1e3, 3)} for n, s in self.daemon.collections
-        ]
-        if reset:
+    def stats(self, request: pb.StatsRequest) -> pb.StatsReply:
+        report = self.loop.timing.report()
+        daemon = self.daemon
+        reply = pb.StatsReply(
+            ticks=int(report["ticks"]),  # type: ignore[call-overload]
+            window_s=float(report["window_s"]),  # type: ignore[arg-type]
+            paced=bool(report["paced"]),
+            long_periods=int(report["long_periods"]),  # type: ignore[call-overload]
+            resyncs=int(report["resyncs"]),  # type: ignore[call-overload]
+            overruns=int(report["overruns"]),  # type: ignore[call-overload]
+            recordings=[status_reply(s) for s in daemon.recordings.status()],
+            published=daemon.publication_counts(),
+            events=daemon.events.published,
+            cycle_collections=[
+                pb.Collection(freed=n, ms=round(s * 1e3, 3)) for n, s in daemon.collections
+            ],
+        )
+        memory = rss_mb()
+        reply.rss_mb, reply.peak_rss_mb = memory["rss_mb"], memory["peak_rss_mb"]
+        for name in ("period_us", "jitter_us", "work_us", "command_latency_us"):
+            getattr(reply, name).CopyFrom(_percentiles(report[name]))  # type: ignore[arg-type]
+        if report["late_fraction"] is not None:
+            reply.late_fraction = float(report["late_fraction"])  # type: ignore[arg-type]
+            reply.late_ticks = int(report["late_ticks"])  # type: ignore[call-overload]
+        if request.reset:
             self.loop.call(lambda loop: loop.timing.reset(), LOOP_TIMEOUT_S)
-        return report
+        return reply
 
-    # -- motion ---------------------------------------------------------------------------------
-    def mode(self, client: str, f: Fields) -> dict[str, Any]:
-        mode = Mode(f.choice("mode", [m.value for m in REQUESTABLE_MODES]))
-        f.finish()
-        return dict(self.loop.call(lambda loop: loop.request_mode(mode), LOOP_TIMEOUT_S))
+    # -- motion -------------------------------------------------------------------------------
+    def mode(self, request: pb.ModeRequest) -> pb.ModeReply:
+        mode = Mode(choice(request.mode, "mode", [m.value for m in REQUESTABLE_MODES]))
+        answer = self.loop.call(lambda loop: loop.request_mode(mode), LOOP_TIMEOUT_S)
+        return pb.ModeReply(mode=answer["mode"])
 
-    def stop(self, client: str, f: Fields) -> dict[str, Any]:
-        reason = f.string("reason", "", max_length=500)
-        f.finish()
-        who = f" by {client}" if client else ""
+    def stop(self, request: pb.StopRequest) -> pb.StopReply:
+        reason = text(request.reason, "reason", 500)
+        who = f" by {request.client}" if request.client else ""
 
-        def stop(loop: ControlLoop) -> dict[str, Any]:
+        def stop(loop: ControlLoop) -> str:
             loop.stop_motion(f"stop{who}" + (f": {reason}" if reason else ""))
-            return {"mode": loop.mode.value}
+            return loop.mode.value
 
-        return dict(self.loop.call(stop, LOOP_TIMEOUT_S, urgent=True))
+        return pb.StopReply(mode=self.loop.call(stop, LOOP_TIMEOUT_S, urgent=True))
 
-    def skill_start(self, client: str, f: Fields) -> dict[str, Any]:
-        spec = f.mapping("skill")
-        f.finish()
+    def skill_start(self, request: pb.SkillStartRequest) -> pb.SkillStartReply:
+        try:
+            spec = json.loads(text(request.skill_json, "skill_json", 1 << 20))
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise RequestError("skill_json", f"not JSON ({exc})") from None
+        if not isinstance(spec, dict):
+            raise RequestError("skill_json", f"expected a JSON object, got {type(spec).__name__}")
         try:
             plan = build_skill(spec)
         except SkillSpecError as exc:
             raise SkillSpecError(f"skill.{exc.field}", exc.reason) from None
-
         try:
-            return dict(self.loop.call(lambda loop: loop.start_skill(plan), LOOP_TIMEOUT_S))
+            answer = self.loop.call(lambda loop: loop.start_skill(plan), LOOP_TIMEOUT_S)
         except LoopError as exc:
             if exc.origin == "SkillSpecError":  # the skill's own start() refused its params
                 raise SkillSpecError(f"skill.params.{exc.field}", exc.reason) from None
             raise
+        return pb.SkillStartReply(id=answer["id"], type=answer["type"])
 
-    def skill_abort(self, client: str, f: Fields) -> dict[str, Any]:
-        skill_id = f.string("id", None, max_length=64)
-        f.finish()
-        return dict(self.loop.call(lambda loop: loop.abort_skill(skill_id), LOOP_TIMEOUT_S))
+    def skill_abort(self, request: pb.SkillAbortRequest) -> pb.SkillRecord:
+        skill_id = given(request, "id", None)
+        record = self.loop.call(lambda loop: loop.abort_skill(skill_id), LOOP_TIMEOUT_S)
+        return skill_record(record)
 
-    def skill_status(self, client: str, f: Fields) -> dict[str, Any]:
-        skill_id = f.string("id", None, max_length=64)
-        f.finish()
+    def skill_status(self, request: pb.SkillStatusRequest) -> pb.SkillRecord:
+        skill_id = given(request, "id", None)
         status = self.loop.call(lambda loop: loop.runner.status(skill_id), LOOP_TIMEOUT_S)
         if status is None:
             raise RequestError(
                 "id", f"no skill {skill_id!r} ran" if skill_id else "no skill ran yet"
             )
-        return dict(status)
+        return skill_record(status)
 
     # -- gripper --------------------------------------------------------------------------------
-    def gripper(self, client: str, f: Fields) -> dict[str, Any]:
+    def gripper(self, request: pb.GripperRequest) -> pb.GripperReply:
         service = self.daemon.gripper
         if service is None:
-            raise RequestError("service", "this robot has no gripper")
+            raise RequestError("action", "this robot has no gripper")
         limits = service.gripper.limits
-        action = f.choice("action", ["homing", "move", "grasp", "stop"])
+        action = choice(request.action, "action", ["homing", "move", "grasp", "stop"])
         if action == "stop":
-            f.finish()
             service.stop_motion()
-            return {"ok": True, "state": service.state_dict()}
-        command = GripperCommand(action)
+            return _gripper_reply(True, service.state_dict())
+        width = speed = 0.0
         if action in ("move", "grasp"):
-            command = GripperCommand(
-                action,
-                width_m=f.number("width_m", 0.0, limits.max_width_m, "m"),
-                speed_m_per_s=f.number(
-                    "speed_m_per_s", 1e-4, limits.max_speed_m_per_s, "m/s", default=0.05
-                ),
+            width = number(request.width_m, "width_m", 0.0, limits.max_width_m, "m")
+            speed = number(
+                given(request, "speed_m_per_s", 0.05),
+                "speed_m_per_s",
+                1e-4,
+                limits.max_speed_m_per_s,
+                "m/s",
             )
-        if action == "grasp":
-            command = GripperCommand(
-                action,
-                command.width_m,
-                command.speed_m_per_s,
-                force_n=f.number("force_n", 0.0, limits.max_force_n, "N", default=20.0),
-                epsilon_inner_m=f.number(
-                    "epsilon_inner_m", 0.0, limits.max_width_m, "m", default=0.005
-                ),
-                epsilon_outer_m=f.number(
-                    "epsilon_outer_m", 0.0, limits.max_width_m, "m", default=0.005
-                ),
-            )
-        timeout = f.number("timeout_s", 0.1, 60.0, "s", default=10.0)
-        f.finish()
+        width_limit = limits.max_width_m
         command = GripperCommand(
-            command.action,
-            command.width_m,
-            command.speed_m_per_s,
-            command.force_n,
-            command.epsilon_inner_m,
-            command.epsilon_outer_m,
-            timeout,
+            action,
+            width,
+            speed or 0.05,
+            number(given(request, "force_n", 20.0), "force_n", 0.0, limits.max_force_n, "N"),
+            number(given(request, "epsilon_inner_m", 0.005), "epsilon_inner_m", 0, width_limit),
+            number(given(request, "epsilon_outer_m", 0.005), "epsilon_outer_m", 0, width_limit),
+            number(given(request, "timeout_s", 10.0), "timeout_s", 0.1, 60.0, "s"),
         )
         finished = threading.Event()
         outcome: dict[str, Any] = {}
@@ -272,239 +248,76 @@ class Services:
             service.submit(command, done)
         except queue.Full:
             raise RequestError("action", "the gripper is busy: four commands are waiting") from None
-        if not finished.wait(timeout + 5.0):
+        if not finished.wait(command.timeout_s + 5.0):
             raise RequestError(
-                "timeout_s", f"the gripper did not finish within {timeout + 5.0:g} s"
+                "timeout_s", f"the gripper did not finish within {command.timeout_s + 5.0:g} s"
             )
         if outcome["error"]:
             raise RequestError("action", outcome["error"])
-        return {"ok": bool(outcome["ok"]), "state": outcome["state"]}
-
-    # -- recording ------------------------------------------------------------------------------
-    def _recording_request(
-        self, client: str, f: Fields
-    ) -> tuple[Path, dict[str, Any], dict[str, dict[str, str]]]:
-        """Path, channels and metadata of a recording request, checked (nothing started)."""
-        path = self.daemon.recording_folder.path(f.string("name", max_length=200))
-        topics = f.strings("topics", None)
-        metadata = f.mapping("metadata", {})
-        overwrite = f.boolean("overwrite", False)
-        keys = self.daemon.config.keys
-        try:
-            channels = resolve_topics(keys, topics)
-        except ValueError as exc:
-            raise RequestError("topics", str(exc).removeprefix("topics: ")) from None
-        if path.exists() and not overwrite:
-            raise RequestError("name", f"{path.name} exists; pass overwrite to replace it")
-        records = {"tether.recording": self.daemon.recording_metadata(client)}
-        records.update(_metadata_records(metadata))
-        return path, channels, records
-
-    def _start_recording(
-        self, path: Path, channels: dict[str, Any], records: dict[str, dict[str, str]]
-    ) -> dict[str, Any]:
-        try:
-            recorder = self.daemon.recordings.start(path, channels, records)
-        except OSError as exc:
-            raise RequestError("name", f"cannot write {path}: {exc.strerror or exc}") from None
-        except ValueError as exc:
-            raise RequestError("name", str(exc).removeprefix("path: ")) from None
-        self.daemon.events.publish(
-            Kind.INFO, "recorder", f"recording to {path}", {"path": str(path)}
-        )
-        return {"name": path.name, "path": str(recorder.path), "topics": sorted(recorder.keys)}
-
-    def record_start(self, client: str, f: Fields) -> dict[str, Any]:
-        request = self._recording_request(client, f)
-        f.finish()
-        return self._start_recording(*request)
-
-    def record_stop(self, client: str, f: Fields) -> dict[str, Any]:
-        name = f.string("name", None, max_length=200)
-        metadata = f.mapping("metadata", {})
-        at_time = f.number("at_time_s", 0.0, 1e9, default=None)
-        f.finish()
-        records = _metadata_records(metadata)
-        path = None if name is None else str(self.daemon.recording_folder.path(name))
-        if at_time is not None and at_time > self.loop.now_s + MAX_STOP_AHEAD_S:
-            raise RequestError(
-                "at_time_s",
-                f"{at_time:g} s is more than {MAX_STOP_AHEAD_S:g} s past the device clock "
-                f"({self.loop.now_s:.3f} s)",
-            )
-        try:
-            if at_time is None:
-                summary = self.daemon.recordings.stop(path, records)
-            else:  # stop on the device clock: what is recorded does not hang on this request
-                summary = self._detach_at(path, float(at_time)).close(metadata=records)
-        except ValueError as exc:
-            raise RequestError("name", str(exc).removeprefix("path: ")) from None
-        self.daemon.events.publish(
-            Kind.INFO, "recorder", f"recorded {summary.path}", summary.as_dict()
-        )
-        return summary.as_dict()
-
-    def _detach_at(self, path: str | None, time_s: float) -> Any:
-        """The recording at ``path``, taken off the topics on the first tick at or after
-        device time ``time_s``. If that tick does not come within RECORD_STOP_TIMEOUT_S (the
-        arm on its brakes, say), the stop is withdrawn and the recording goes on."""
-        taken: Future[Any] = Future()
-
-        def detach(loop: ControlLoop) -> None:
-            if not taken.set_running_or_notify_cancel():
-                return  # withdrawn: the request timed out
-            try:
-                taken.set_result(self.daemon.recordings.detach(path))
-            except ValueError as exc:
-                taken.set_exception(exc)
-
-        self.loop.call(lambda loop: loop.at_time(time_s, detach), LOOP_TIMEOUT_S)
-        try:
-            return taken.result(RECORD_STOP_TIMEOUT_S)
-        except TimeoutError:
-            if not taken.cancel():  # it was taken off just now
-                return taken.result()
-            raise RequestError(
-                "at_time_s",
-                f"device time {time_s:g} s not reached within {RECORD_STOP_TIMEOUT_S:g} s "
-                f"(now {self.loop.now_s:.3f} s); the recording goes on",
-            ) from None
-
-    def record_status(self, client: str, f: Fields) -> dict[str, Any]:
-        f.finish()
-        folder = self.daemon.recording_folder
-        return {
-            "recordings": self.daemon.recordings.status(),
-            "folder": str(folder.root),
-            "files": folder.listing(),
-            "topics": list(TOPIC_TYPES),
-        }
-
-    def record_fetch(self, client: str, f: Fields) -> dict[str, Any]:
-        """A piece of a finished recording (the reply's ``data``)."""
-        name = f.string("name", max_length=200)
-        offset = f.integer("offset", 0, 1 << 50, default=0)
-        length = f.integer("length", 1, MAX_PIECE_BYTES, default=MAX_PIECE_BYTES)
-        f.finish()
-        path = self.daemon.recording_folder.path(name)
-        if self.daemon.recordings.is_recording(str(path)):
-            raise RequestError("name", f"{name} is still being recorded; stop it first")
-        data, size = self.daemon.recording_folder.piece(name, offset, length)
-        return {"name": name, "offset": offset, "size": size, "_data": data}
+        return _gripper_reply(bool(outcome["ok"]), outcome["state"])
 
     # -- sensors --------------------------------------------------------------------------------
-    def ft_bias(self, client: str, f: Fields) -> dict[str, Any]:
+    def ft_bias(self, request: pb.FtBiasRequest) -> pb.FtBiasReply:
         sensor = self.daemon.devices.force_torque
         if sensor is None:
-            raise RequestError("service", "this robot has no F/T sensor")
-        samples = f.integer("samples", 1, 10_000, default=100)
-        f.finish()
+            raise RequestError("samples", "this robot has no F/T sensor")
+        samples = integer(given(request, "samples", 100), "samples", 1, 10_000)
         sensor.bias(samples)
         sample = sensor.read(timeout_s=0.5)
-        return {
-            "samples": samples,
-            "force_n": sample.force_n.tolist(),
-            "torque_nm": sample.torque_nm.tolist(),
-        }
+        return pb.FtBiasReply(
+            samples=samples, force=vector3(sample.force_n), torque=vector3(sample.torque_nm)
+        )
 
-    # -- simulation -------------------------------------------------------------------------------
-    def sim_reset(self, client: str, f: Fields) -> dict[str, Any]:
-        seed = f.integer("seed", 0, 2**63 - 1, default=None)
-        f.finish()
-        sim = self.daemon.devices.simulation
-        assert sim is not None
+    # -- the world ------------------------------------------------------------------------------
+    def world_reset(self, request: pb.WorldResetRequest) -> pb.WorldResetReply:
+        """Put the mechanism back where it started. A backend that can does it (the sim
+        resets its scene); otherwise an operator is asked to, and ``operator/done`` says
+        they did. The robot holds where it is either way."""
+        reason = text(request.reason, "reason", 500)
+        plugin = self.daemon.plugin
+        if plugin.can_reset_world:
 
-        def reset(loop: ControlLoop) -> dict[str, Any]:
-            sim.reset_simulation(seed)
-            state_seq = loop.after_world_change()
-            return {"scene": sim.scene_name, "seed": seed, "state_seq": state_seq}
+            def reset(loop: ControlLoop) -> pb.WorldResetReply:
+                how = plugin.reset_world(loop)  # and on the same tick, forget the old world
+                return pb.WorldResetReply(state_seq=loop.resync("world reset"), how=how)
 
-        return dict(self.loop.call(reset, LOOP_TIMEOUT_S))
-
-    def sim_scene(self, client: str, f: Fields) -> dict[str, Any]:
-        scene = f.string("scene", None)
-        seed = f.integer("seed", 0, 2**63 - 1, default=None)
-        f.finish()
-        sim = self.daemon.devices.simulation
-        assert sim is not None
-        if scene is None:
-            return {"scene": sim.scene_name}
-
-        def load(loop: ControlLoop) -> dict[str, Any]:
-            arm = loop.arm
-            if loop.mode is not Mode.STOPPED:
-                arm.stop_control()
-            try:
-                sim.load_scene(scene, seed)
-            except ValueError as exc:
-                raise RequestError("scene", str(exc)) from None
-            finally:
-                if loop.mode is not Mode.STOPPED:
-                    arm.start_control(ControlMode.TORQUE)
-                state_seq = loop.after_world_change()
-            return {"scene": sim.scene_name, "seed": seed, "state_seq": state_seq}
-
-        return dict(self.loop.call(load, SCENE_TIMEOUT_S))
-
-    def sim_demonstrate(self, client: str, f: Fields) -> dict[str, Any]:
-        """A kinesthetic demonstration by the simulated person, recorded: on one loop tick,
-        reset the scene (with ``seed``), switch to teach mode, tare the F/T sensor, start
-        the recording and let the demonstrator take the handle. Everything after follows
-        from the seed, so a seeded demonstration is the same every time."""
-        style = f.choice("style", ("expert", "forceful"))
-        seed = f.integer("seed", 0, 2**63 - 1, default=None)
-        path, channels, records = self._recording_request(client, f)
-        f.finish()
-        sim = self.daemon.devices.simulation
-        sensor = self.daemon.devices.force_torque
-        assert sim is not None
-
-        def demonstrate(loop: ControlLoop) -> dict[str, Any]:
-            sim.reset_simulation(seed)
-            state_seq = loop.after_world_change()
-            loop.request_mode(Mode.TEACH)
-            if sensor is not None:
-                sensor.bias(1)  # just reset: nothing touches the hand but the grasped knob
-            answer = self._start_recording(path, channels, records)
-            self._demo_events_sent = 0
-            try:
-                sim.start_demonstrator(style, seed, loop.teach_damping().tolist())
-            except ValueError as exc:
-                self.daemon.recordings.stop(str(path))
-                raise RequestError("style", str(exc)) from None
-            return {
-                **answer,
-                "style": style,
-                "seed": seed,
-                "scene": sim.scene_name,
-                "state_seq": state_seq,
-            }
-
-        return dict(self.loop.call(demonstrate, SCENE_TIMEOUT_S))
-
-    def sim_demonstrator(self, client: str, f: Fields) -> dict[str, Any]:
-        """The demonstrator's status; its new events go out on ``events`` (and so into the
-        recording), stamped with the sim time at which they happened."""
-        f.finish()
-        sim = self.daemon.devices.simulation
-        assert sim is not None
-        status = dict(sim.demonstrator_status())
-        events = status.get("events", [])
-        assert isinstance(events, list)
-        with self._demo_lock:
-            for event in events[self._demo_events_sent :]:
-                self.daemon.events.publish(
-                    Kind.INFO,
-                    "demonstrator",
-                    str(event["message"]),
-                    {"phase": event["phase"]},
-                    time_s=float(event["time_s"]),
+            reply: pb.WorldResetReply = self.loop.call(reset, LOOP_TIMEOUT_S)
+            return reply
+        self._operator_done.clear()
+        self._operator_asked = True
+        self.loop.call(lambda loop: loop.stop_motion("world reset: waiting for the operator"))
+        self.daemon.events.publish(
+            Kind.INFO,
+            "operator",
+            f"{request.client or 'a client'} asks for the mechanism to be put back at its start"
+            + (f" ({reason})" if reason else "")
+            + "; do it by hand, then run `tether operator done`",
+            {"request": "world/reset", "client": request.client, "reason": reason},
+        )
+        try:
+            if not self._operator_done.wait(OPERATOR_TIMEOUT_S):
+                raise RequestError(
+                    "reason", f"no operator confirmed the reset within {OPERATOR_TIMEOUT_S:g} s"
                 )
-            self._demo_events_sent = len(events)
-        return status
+        finally:
+            self._operator_asked = False
+        seq = self.loop.call(lambda loop: loop.resync("world reset by the operator"))
+        return pb.WorldResetReply(state_seq=seq, how="by the operator")
 
-    def sim_ground_truth(self, client: str, f: Fields) -> dict[str, Any]:
-        f.finish()
-        sim = self.daemon.devices.simulation
-        assert sim is not None
-        return dict(sim.ground_truth())
+    def operator_done(self, request: pb.OperatorDoneRequest) -> pb.OperatorDoneReply:
+        """The operator did what ``world/reset`` asked."""
+        asked = self._operator_asked
+        self._operator_done.set()
+        return pb.OperatorDoneReply(was_asked=asked)
+
+
+def _gripper_reply(ok: bool, state: Mapping[str, Any]) -> pb.GripperReply:
+    return pb.GripperReply(ok=ok, **{k: v for k, v in state.items() if v is not None})
+
+
+def _jsonable(value: object) -> object:
+    """JSON fallback for numpy scalars and arrays in skill results."""
+    tolist = getattr(value, "tolist", None)
+    if callable(tolist):
+        return tolist()
+    return str(value)

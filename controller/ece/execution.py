@@ -28,17 +28,22 @@ R(m̂_h → m̂_obs) of the one that ended, so a rotated mechanism carries its r
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import with_config
 
 from controller.ece.geodesic import geodesic_rotation
 from controller.ece.pfo import MotionDirectionFilter, PfoConfig
+from drivers.schema import FORBID, Count, Positive
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class EceGains:
-    """Controller parameters. The first three are the paper's; the rest are added here.
+    """Controller parameters. The first three are the paper's; the rest are added here. All
+    are positive (a policy file's ``gains`` are read into this, see ``controller.ece.spec``).
 
     Attributes:
         desired_speed_m_per_s: v_d.
@@ -53,26 +58,22 @@ class EceGains:
             damping keeps the free wrist from wobbling.
     """
 
-    desired_speed_m_per_s: float = 0.13
-    motion_gain_n_s_per_m: float = 150.0
-    force_gain_n_s_per_m: float = 75.0
-    sample_duration_s: float = 0.1
-    motion_threshold_m: float = 0.002
-    breaking_distance_m: float = 0.010
-    making_trials: int = 30
-    ece_timeout_s: float = 30.0
-    rotational_damping_nm_s_per_rad: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name}: {value} must be a positive number")
+    desired_speed_m_per_s: Positive = 0.13
+    motion_gain_n_s_per_m: Positive = 150.0
+    force_gain_n_s_per_m: Positive = 75.0
+    sample_duration_s: Positive = 0.1
+    motion_threshold_m: Positive = 0.002
+    breaking_distance_m: Positive = 0.010
+    making_trials: Count = 30
+    ece_timeout_s: Positive = 30.0
+    rotational_damping_nm_s_per_rad: Positive = 0.1
 
     def to_json(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
-ENDS = ("breaking", "making")
+#: The contact events that end an ECE.
+End = Literal["breaking", "making"]
 #: A trial whose motion lies within 45° of f̂ is contact breaking, not constraint following.
 ALONG_FORCE_COSINE = float(np.cos(np.deg2rad(45.0)))
 
@@ -84,11 +85,7 @@ class EceSpec:
 
     motion: NDArray[np.float64]
     force: NDArray[np.float64]
-    end: str = "breaking"
-
-    def __post_init__(self) -> None:
-        if self.end not in ENDS:
-            raise ValueError(f"end: {self.end!r}; valid: {', '.join(ENDS)}")
+    end: End = "breaking"
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 With v = a × b and c = a · b, R = I + [v]× + [v]×² / (1 + c) rotates ``a`` onto ``b`` about
 their common normal by the angle between them (Rodrigues' formula written without the
-angle). It is undefined for b = −a; there any half turn about an axis ⟂ a does.
+angle; ``drivers.spatial.so3_exp`` is the formula with it). It is undefined for b = −a;
+there any half turn about an axis ⟂ a does.
 """
 
 from __future__ import annotations
@@ -10,9 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-
-def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+from drivers.spatial import skew
 
 
 def geodesic_rotation(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -32,6 +31,6 @@ def geodesic_rotation(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray
 
 def _short_geodesic(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """Eq. 3 away from b = −a, where it is well conditioned."""
-    k = _skew(np.cross(a, b))
+    k = skew(np.cross(a, b))
     out: NDArray[np.float64] = np.eye(3) + k + (k @ k) / (1.0 + float(a @ b))
     return out

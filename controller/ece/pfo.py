@@ -17,11 +17,16 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import with_config
+
+from drivers.schema import FORBID, Count, Positive
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class PfoConfig:
-    """PFO parameters the paper leaves open (each explained; see docs in controller/ece).
+    """PFO parameters the paper leaves open (each explained; see docs in controller/ece), all
+    positive.
 
     Attributes:
         particles: Number of particles.
@@ -32,16 +37,11 @@ class PfoConfig:
         resample_tries: Draws allowed to find a direction pointing forward.
     """
 
-    particles: int = 100
-    init_spread_deg: float = 8.0
-    predict_noise_deg: float = 4.0
-    weight_sigma_deg: float = 12.0
-    resample_tries: int = 20
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name}: {value} must be a positive number")
+    particles: Count = 100
+    init_spread_deg: Positive = 8.0
+    predict_noise_deg: Positive = 4.0
+    weight_sigma_deg: Positive = 12.0
+    resample_tries: Count = 20
 
     def to_json(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}

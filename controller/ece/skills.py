@@ -6,7 +6,7 @@ wrench that the daemon maps to torques by eq. 5. The orientation is left free, a
 paper, but for a light rotational damping. Contact events and ECE transitions are
 reported as skill events; the result holds the event log and PFO snapshots for plotting.
 
-Params (``hybrid_automaton``)::
+Params: ``controller.ece.spec.HybridAutomatonParams`` and ``EceParams``::
 
     eces     [{"motion": [x, y, z], "force": [x, y, z], "end": "breaking"|"making"}, ...]
              unit vectors, force may be 0; ``end``: the contact event that ends it
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import secrets
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,11 +38,11 @@ from controller.daemon.skills.base import (
 )
 from controller.ece.execution import ContactEvent, EceGains, EceSpec, HybridAutomatonExecution
 from controller.ece.pfo import PfoConfig
-from controller.ece.spec import EceSpecError, parse_eces, parse_params
+from controller.ece.spec import ControllerParams, EceParams, HybridAutomatonParams
+from drivers.schema import validate
 
 #: How many PFO snapshots a run keeps for plotting (RA-L Fig. 6).
 MAX_SNAPSHOTS = 16
-_POLICY_FIELDS = {"format", "version", "skill", "source"}
 
 
 def _round(values: NDArray[np.float64] | None) -> list[float] | None:
@@ -51,7 +51,6 @@ def _round(values: NDArray[np.float64] | None) -> list[float] | None:
 
 class HybridAutomatonSkill(Skill):
     type_name = "hybrid_automaton"
-    KEYS: ClassVar[set[str]] = {"eces", "gains", "pfo", "seed"} | _POLICY_FIELDS
 
     def __init__(
         self,
@@ -65,8 +64,8 @@ class HybridAutomatonSkill(Skill):
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], build: SkillBuilder) -> Skill:
-        _check_keys(params, cls.KEYS)
-        return cls(*_parse(params, params.get("eces")))
+        p = validate(HybridAutomatonParams, params, SkillSpecError)
+        return cls([e.spec() for e in p.eces], *_controller(p))
 
     def start(self, first: SkillInput, limits: SkillLimits) -> None:
         self.run = HybridAutomatonExecution(
@@ -186,38 +185,17 @@ class HybridAutomatonSkill(Skill):
 
 
 class EceSkill(HybridAutomatonSkill):
-    """A single ECE: params ``motion``, ``force`` (default zero), ``gains``, ``pfo``, ``seed``."""
+    """A single ECE: params ``motion``, ``force`` (default zero), ``end``, ``gains``, ``pfo``,
+    ``seed``."""
 
     type_name = "ece"
-    KEYS: ClassVar[set[str]] = {"motion", "force", "end", "gains", "pfo", "seed"}
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], build: SkillBuilder) -> Skill:
-        _check_keys(params, cls.KEYS)
-        ece = {"motion": params.get("motion"), "force": params.get("force", [0.0, 0.0, 0.0])}
-        if "end" in params:
-            ece["end"] = params["end"]
-        return cls(*_parse(params, [ece]))
+        p = validate(EceParams, params, SkillSpecError)
+        return cls([p.spec()], *_controller(p))
 
 
-def _check_keys(params: Mapping[str, Any], allowed: set[str]) -> None:
-    unknown = sorted(set(params) - allowed)
-    if unknown:
-        raise SkillSpecError(unknown[0], f"unknown parameter; valid: {', '.join(sorted(allowed))}")
-
-
-def _parse(
-    params: Mapping[str, Any], eces_doc: Any
-) -> tuple[list[EceSpec], EceGains, PfoConfig, int]:
-    try:
-        eces = parse_eces(eces_doc)
-        gains = parse_params(EceGains, params.get("gains"), "gains")
-        pfo = parse_params(PfoConfig, params.get("pfo"), "pfo")
-    except EceSpecError as exc:
-        raise SkillSpecError(exc.field, exc.reason) from None
-    seed = params.get("seed")
-    if seed is None:
-        seed = secrets.randbits(63)
-    elif isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise SkillSpecError("seed", f"expected a non-negative integer, got {seed!r}")
-    return eces, gains, pfo, int(seed)
+def _controller(params: ControllerParams) -> tuple[EceGains, PfoConfig, int]:
+    seed = secrets.randbits(63) if params.seed is None else params.seed
+    return params.gains, params.pfo, seed

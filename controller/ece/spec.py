@@ -1,98 +1,90 @@
-"""Reading an ECE policy from JSON: the ECEs and the controller parameters, each field
-checked with an error that names it. Shared by the daemon's skills and learning/policy."""
+"""An ECE policy as a document: the ECEs and the controller parameters (``gains``, ``pfo``),
+read by the daemon's ECE skills and by learning/policy. Errors name the field
+(``eces[1].force``, ``gains.making_trials``)."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import fields
-from typing import Any, TypeVar
+from typing import Annotated, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
+from pydantic import AfterValidator, Field, model_validator
 
-from controller.ece.execution import ENDS, EceGains, EceSpec
+from controller.ece.execution import EceGains, EceSpec, End
 from controller.ece.pfo import PfoConfig
+from drivers.schema import Finite, Model
+from drivers.spec_error import SpecError
 
-P = TypeVar("P", EceGains, PfoConfig)
 
-
-class EceSpecError(ValueError):
+class EceSpecError(SpecError):
     """A policy field is wrong; ``field`` names it, e.g. ``eces[1].force``."""
 
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
+
+def _unit(allow_zero: bool) -> AfterValidator:
+    def check(vector: list[float]) -> list[float]:
+        norm = float(np.linalg.norm(vector))
+        if norm == 0 and allow_zero:
+            return vector
+        if abs(norm - 1) > 1e-3:
+            zeros = " or zeros" if allow_zero else ""
+            raise ValueError(f"expected a unit vector{zeros}, norm {norm:.4g}")
+        return [v / norm for v in vector]
+
+    return AfterValidator(check)
 
 
-def unit_vector(doc: Any, where: str, allow_zero: bool) -> NDArray[np.float64]:
-    """Three finite numbers of norm 1 (or all zero, if allowed)."""
-    if not (isinstance(doc, list | tuple) and len(doc) == 3):
-        raise EceSpecError(where, f"expected 3 numbers, got {doc!r}")
-    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in doc):
-        raise EceSpecError(where, f"expected 3 numbers, got {doc!r}")
-    vec = np.array(doc, dtype=np.float64)
-    if not np.isfinite(vec).all():
-        raise EceSpecError(where, "not finite")
-    norm = float(np.linalg.norm(vec))
-    if norm == 0 and allow_zero:
-        return vec
-    if abs(norm - 1) > 1e-3:
-        raise EceSpecError(
-            where, f"expected a unit vector{' or zeros' if allow_zero else ''}, norm {norm:.4g}"
-        )
-    return vec / norm
+_Three = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+#: A unit vector (3,), normalised when read (within 1e-3 of norm 1).
+Direction = Annotated[_Three, _unit(allow_zero=False)]
+#: A unit vector (3,) or zeros.
+DirectionOrZero = Annotated[_Three, _unit(allow_zero=True)]
 
 
-def parse_eces(doc: Any) -> list[EceSpec]:
-    """ECEs from ``[{"motion": [...], "force": [...], "end": "making"}, ...]`` (``end``
-    defaults to ``breaking``)."""
-    if not isinstance(doc, list) or not doc:
-        raise EceSpecError("eces", "expected a non-empty list")
-    out = []
-    for i, item in enumerate(doc):
-        if not isinstance(item, dict):
-            raise EceSpecError(f"eces[{i}]", "expected an object with motion and force")
-        unknown = sorted(set(item) - {"motion", "force", "end"})
-        if unknown:
-            raise EceSpecError(
-                f"eces[{i}].{unknown[0]}", "unknown field; valid: end, force, motion"
-            )
-        end = item.get("end", "breaking")
-        if end not in ENDS:
-            raise EceSpecError(f"eces[{i}].end", f"{end!r}; valid: {', '.join(ENDS)}")
-        motion = unit_vector(item.get("motion"), f"eces[{i}].motion", allow_zero=False)
-        force = unit_vector(item.get("force"), f"eces[{i}].force", allow_zero=True)
-        if abs(float(motion @ force)) > 1e-3:
-            raise EceSpecError(f"eces[{i}].force", "not perpendicular to the motion")
-        out.append(EceSpec(motion, force, end))
-    return out
+class EceEntry(Model):
+    """One ECE of a policy: its motion m̂ and force f̂ (base frame, perpendicular), and the
+    contact event that ends it."""
+
+    key_noun: ClassVar[str] = "field"
+
+    motion: Direction = Field(description="m̂, a unit vector in the base frame")
+    force: DirectionOrZero = Field(description="f̂, a unit vector or zeros")
+    end: End = "breaking"
+
+    @model_validator(mode="after")
+    def _perpendicular(self) -> EceEntry:
+        if abs(float(np.dot(self.motion, self.force))) > 1e-3:
+            raise SpecError("force", "not perpendicular to the motion")
+        return self
+
+    def spec(self) -> EceSpec:
+        return EceSpec(np.array(self.motion), np.array(self.force), self.end)
 
 
-def parse_params(cls: type[P], doc: Any, where: str) -> P:
-    """An EceGains or PfoConfig from a JSON object of its fields (missing ones default)."""
-    if doc is None:
-        return cls()
-    if not isinstance(doc, dict):
-        raise EceSpecError(where, "expected an object")
-    defaults = cls()
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(doc) - known)
-    if unknown:
-        raise EceSpecError(
-            f"{where}.{unknown[0]}", f"unknown parameter; valid: {', '.join(sorted(known))}"
-        )
-    typed = {}
-    for key, value in doc.items():
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise EceSpecError(f"{where}.{key}", f"expected a finite number, got {value!r}")
-        typed[key] = type(getattr(defaults, key))(value)
-    try:
-        return cls(**typed)
-    except ValueError as exc:
-        name, _, reason = str(exc).partition(": ")
-        raise EceSpecError(f"{where}.{name}", reason) from None
+#: The ECEs of a hybrid automaton, in order.
+EceList = Annotated[list[EceEntry], Field(min_length=1)]
+
+
+class ControllerParams(Model):
+    """What the ECE skills run with besides their ECEs."""
+
+    gains: EceGains = Field(default_factory=EceGains)
+    pfo: PfoConfig = Field(default_factory=PfoConfig)
+    seed: Annotated[int, Field(strict=True, ge=0, description="PFO seed")] | None = None
+
+
+class EceParams(ControllerParams, EceEntry):
+    """``ece`` skill params: one ECE (its force defaults to zero) and the controller's."""
+
+    key_noun: ClassVar[str] = "parameter"
+
+    force: DirectionOrZero = Field(default=[0.0, 0.0, 0.0], description="f̂, a unit vector or zeros")
+
+
+class HybridAutomatonParams(ControllerParams):
+    """``hybrid_automaton`` skill params. A policy file's own fields are accepted and
+    ignored, so a policy file works as-is."""
+
+    eces: EceList
+    format: object = None
+    version: object = None
+    skill: object = None
+    source: object = None

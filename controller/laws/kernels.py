@@ -2,7 +2,10 @@
 
 A tick of the Cartesian impedance in plain numpy is some 30 numpy calls (~30 µs); the
 sim must run ≥ 30× real time under it, which leaves ~20 µs for everything but physics.
-These kernels are the single implementation of the maths; the law classes wrap them.
+These kernels are the single implementation of the control maths; the law classes wrap them.
+The rotation maths here is ``drivers/spatial.py``'s (its ``rotation_error`` and ``pose_error``
+are the reference), inlined because a compiled kernel cannot call plain Python;
+``tests/test_spatial.py`` checks that the two agree.
 """
 
 from __future__ import annotations
@@ -13,7 +16,10 @@ from numba import njit
 
 @njit(cache=True)
 def rotation_error(target, current):
-    """Rotation vector (3,) [rad] turning ``current`` (3, 3) into ``target`` (3, 3) (base frame)."""
+    """Rotation vector (3,) [rad] turning ``current`` (3, 3) into ``target`` (3, 3) (base frame).
+
+    ``drivers.spatial.rotation_error`` compiled: so3_log(target · currentᵀ), with the same
+    branches (θ ≈ 0, θ ≈ π) at the same thresholds."""
     err = np.zeros((3, 3))
     for i in range(3):
         for j in range(3):
@@ -38,7 +44,8 @@ def rotation_error(target, current):
 
 @njit(cache=True)
 def pose_error(target, current):
-    """[position (3) m; rotation (3) rad] error (6,) from pose ``current`` to ``target`` (4, 4)."""
+    """[position (3) m; rotation (3) rad] error (6,) from pose ``current`` to ``target`` (4, 4)
+    (``drivers.spatial.pose_error`` compiled)."""
     out = np.empty(6)
     out[:3] = target[:3, 3] - current[:3, 3]
     out[3:] = rotation_error(target[:3, :3], current[:3, :3])

@@ -1,4 +1,8 @@
-"""Pose error between a target and the current end-effector pose."""
+"""Pose error between a target and the current end-effector pose, at loop rate.
+
+The compiled kernels' forms (~1 µs) of ``drivers.spatial.rotation_error`` and
+``drivers.spatial.pose_error``, which define the maths (and are what to call off the 1 kHz
+path); ``tests/test_spatial.py`` checks that they agree."""
 
 from __future__ import annotations
 

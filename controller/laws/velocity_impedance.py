@@ -14,16 +14,7 @@ from controller.laws.cartesian_impedance import CartesianImpedance, ImpedanceGai
 from controller.laws.model_terms import ModelTerms
 from controller.laws.pose_error import rotation_error
 from drivers.arm import ArmState
-
-
-def _rotation(rotvec: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation matrix (3, 3) of a rotation vector (Rodrigues)."""
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * (kx @ kx)  # type: ignore[no-any-return]
+from drivers.spatial import so3_exp
 
 
 class VelocityImpedance:
@@ -56,7 +47,7 @@ class VelocityImpedance:
         ref = self.reference
         assert ref is not None
         ref[:3, 3] += twist[:3] * dt_s
-        ref[:3, :3] = _rotation(twist[3:] * dt_s) @ ref[:3, :3]
+        ref[:3, :3] = so3_exp(twist[3:] * dt_s) @ ref[:3, :3]
         lead = ref[:3, 3] - state.ee_pose[:3, 3]
         distance = float(np.linalg.norm(lead))
         if distance > self.max_lead_m:
@@ -64,5 +55,5 @@ class VelocityImpedance:
         rot_lead = rotation_error(ref[:3, :3], state.ee_pose[:3, :3])
         angle = float(np.linalg.norm(rot_lead))
         if angle > self.max_lead_rad:
-            ref[:3, :3] = _rotation(rot_lead * (self.max_lead_rad / angle)) @ state.ee_pose[:3, :3]
+            ref[:3, :3] = so3_exp(rot_lead * (self.max_lead_rad / angle)) @ state.ee_pose[:3, :3]
         return self.impedance.torques(state, terms, ref, target_twist=twist)

@@ -1,16 +1,22 @@
-"""Conversions between driver types (numpy) and wire messages (protobuf)."""
+"""Conversions between driver types (numpy) and wire messages (protobuf).
+
+This is the wire's border for quaternions: ``pose_to_msg`` and ``pose_from_msg`` are where
+a rotation becomes a ``Quaternion`` message and back. Foxglove's schemas order it (x, y, z,
+w), which is the project's order too (``drivers/spatial.py``), so nothing is reordered."""
 
 from __future__ import annotations
 
-import math
 import time
+from typing import Any
 
 import numpy as np
+from google.protobuf.message import Message
 from numpy.typing import NDArray
 
 from controller.protocol import tether_pb2 as pb
 from drivers.arm import ArmState
 from drivers.force_torque import WrenchSample
+from drivers.spatial import matrix_from_quat_xyzw, quat_xyzw_from_matrix
 
 
 def header(seq: int, time_s: float, wall_ns: int | None = None) -> pb.Header:
@@ -29,34 +35,10 @@ def array3(msg: pb.Vector3) -> NDArray[np.float64]:
     return np.array([msg.x, msg.y, msg.z])
 
 
-def quaternion_xyzw(rotation: NDArray[np.float64]) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (3, 3) (Shepperd's method).
-
-    Plain floats rather than scipy: the daemon encodes a pose every 1 kHz tick, and scipy's
-    ``Rotation`` costs ~50 µs per call."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation.tolist()
-    trace = r00 + r11 + r22
-    if trace >= max(r00, r11, r22):
-        s = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
-        x, y, z, w = (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s, 0.25 * s
-    elif r00 >= r11 and r00 >= r22:
-        s = 2.0 * math.sqrt(max(1.0 + r00 - r11 - r22, 0.0))
-        x, y, z, w = 0.25 * s, (r01 + r10) / s, (r02 + r20) / s, (r21 - r12) / s
-    elif r11 >= r22:
-        s = 2.0 * math.sqrt(max(1.0 + r11 - r00 - r22, 0.0))
-        x, y, z, w = (r01 + r10) / s, 0.25 * s, (r12 + r21) / s, (r02 - r20) / s
-    else:
-        s = 2.0 * math.sqrt(max(1.0 + r22 - r00 - r11, 0.0))
-        x, y, z, w = (r02 + r20) / s, (r12 + r21) / s, 0.25 * s, (r10 - r01) / s
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    if w < 0.0:
-        norm = -norm
-    return x / norm, y / norm, z / norm, w / norm
-
-
 def pose_to_msg(pose: NDArray[np.float64]) -> pb.Pose:
-    """A (4, 4) transform as position + quaternion (x, y, z, w)."""
-    x, y, z, w = quaternion_xyzw(pose[:3, :3])
+    """A (4, 4) transform as position + quaternion (x, y, z, w): the wire's order (Foxglove's
+    ``Pose``) is the project's, so the fields are filled as they come."""
+    x, y, z, w = quat_xyzw_from_matrix(pose[:3, :3])
     px, py, pz = pose[:3, 3].tolist()
     return pb.Pose(
         position=pb.Vector3(x=px, y=py, z=pz), orientation=pb.Quaternion(x=x, y=y, z=z, w=w)
@@ -64,27 +46,12 @@ def pose_to_msg(pose: NDArray[np.float64]) -> pb.Pose:
 
 
 def pose_from_msg(msg: pb.Pose) -> NDArray[np.float64]:
-    """The (4, 4) transform of a Pose message."""
+    """The (4, 4) transform of a Pose message (its quaternion read as (x, y, z, w))."""
     out = np.eye(4)
     q = msg.orientation
-    out[:3, :3] = rotation_matrix(q.x, q.y, q.z, q.w)
+    out[:3, :3] = matrix_from_quat_xyzw((q.x, q.y, q.z, q.w))
     out[:3, 3] = array3(msg.position)
     return out
-
-
-def rotation_matrix(x: float, y: float, z: float, w: float) -> NDArray[np.float64]:
-    """Rotation matrix (3, 3) of a quaternion (x, y, z, w); normalised first."""
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    if not norm > 0.0:
-        raise ValueError("quaternion has zero norm")
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def sensor_pose(
@@ -140,3 +107,29 @@ def arm_state_msg(
         active_skill=active_skill,
         errors=list(state.errors) + list(errors),
     )
+
+
+def message_dict(msg: Message) -> dict[str, Any]:
+    """A message as plain data, every field included (absent ``optional`` ones as None):
+    what a command prints as JSON. (``json_format.MessageToDict`` writes 64-bit integers as
+    strings, as the JSON mapping of protobuf asks; a report wants numbers.)"""
+    out: dict[str, Any] = {}
+    for field in msg.DESCRIPTOR.fields:
+        value = getattr(msg, field.name)
+        if field.has_presence and not field.is_repeated and not msg.HasField(field.name):
+            out[field.name] = None
+        elif field.message_type is not None and field.message_type.GetOptions().map_entry:
+            entry = field.message_type.fields_by_name["value"]
+            out[field.name] = {
+                k: message_dict(v) if entry.message_type is not None else v
+                for k, v in value.items()
+            }
+        elif field.is_repeated:
+            out[field.name] = [
+                message_dict(v) if field.message_type is not None else v for v in value
+            ]
+        elif field.message_type is not None:
+            out[field.name] = message_dict(value)
+        else:
+            out[field.name] = value
+    return out

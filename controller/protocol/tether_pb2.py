@@ -4,15 +4,18 @@
 # source: tether.proto
 # Protobuf Python Version: 7.35.1
 """Generated protocol buffer code."""
-
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import descriptor_pool as _descriptor_pool
 from google.protobuf import runtime_version as _runtime_version
 from google.protobuf import symbol_database as _symbol_database
 from google.protobuf.internal import builder as _builder
-
 _runtime_version.ValidateProtobufRuntimeVersion(
-    _runtime_version.Domain.PUBLIC, 7, 35, 1, "", "tether.proto"
+    _runtime_version.Domain.PUBLIC,
+    7,
+    35,
+    1,
+    '',
+    'tether.proto'
 )
 # @@protoc_insertion_point(imports)
 
@@ -22,39 +25,151 @@ _sym_db = _symbol_database.Default()
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(
-    b'\n\x0ctether.proto\x12\ttether.v1\x1a\x1fgoogle/protobuf/timestamp.proto"P\n\x06Header\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\x0e\n\x06time_s\x18\x02 \x01(\x01\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01"X\n\x04Pose\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.tether.v1.Vector3\x12*\n\x0borientation\x18\x02 \x01(\x0b\x32\x15.tether.v1.Quaternion"\x84\x01\n\x06Wrench\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12!\n\x05\x66orce\x18\x02 \x01(\x0b\x32\x12.tether.v1.Vector3\x12"\n\x06torque\x18\x03 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x10\n\x08\x66rame_id\x18\x04 \x01(\t"\xb6\x02\n\x08\x41rmState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\t\n\x01q\x18\x02 \x03(\x01\x12\n\n\x02\x64q\x18\x03 \x03(\x01\x12\r\n\x05tau_j\x18\x04 \x03(\x01\x12\x0f\n\x07tau_ext\x18\x05 \x03(\x01\x12 \n\x07\x65\x65_pose\x18\x06 \x01(\x0b\x32\x0f.tether.v1.Pose\x12\x10\n\x08\x65\x65_twist\x18\x07 \x03(\x01\x12&\n\nforce_base\x18\x08 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\'\n\x0btorque_base\x18\t \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x17\n\x0fgripper_width_m\x18\n \x01(\x01\x12\x0c\n\x04mode\x18\x0b \x01(\t\x12\x14\n\x0c\x61\x63tive_skill\x18\x0c \x01(\t\x12\x0e\n\x06\x65rrors\x18\r \x03(\t"i\n\x0cGripperState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x12\n\nis_grasped\x18\x03 \x01(\x08\x12\x11\n\tis_moving\x18\x04 \x01(\x08"\xc0\x02\n\x05\x45vent\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12#\n\x04kind\x18\x02 \x01(\x0e\x32\x15.tether.v1.Event.Kind\x12\x0e\n\x06source\x18\x03 \x01(\t\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\x14\n\x0c\x64\x65tails_json\x18\x05 \x01(\t"\xb7\x01\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\x11\n\rSKILL_STARTED\x10\x01\x12\x0e\n\nTRANSITION\x10\x02\x12\x0b\n\x07\x43ONTACT\x10\x03\x12\x0e\n\nSKILL_DONE\x10\x04\x12\x10\n\x0cSKILL_FAILED\x10\x05\x12\x0f\n\x0bSAFETY_STOP\x10\x06\x12\x0c\n\x08REJECTED\x10\x07\x12\x10\n\x0cMODE_CHANGED\x10\x08\x12\x0c\n\x08WATCHDOG\x10\t\x12\x08\n\x04INFO\x10\n"z\n\x0cTwistCommand\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\r\n\x05twist\x18\x02 \x03(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x03 \x01(\x01\x12)\n\x05stamp\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0e\n\x06\x63lient\x18\x05 \x01(\t"\x1d\n\x0bStopCommand\x12\x0e\n\x06reason\x18\x01 \x01(\t"/\n\x07Request\x12\x0e\n\x06\x63lient\x18\x01 \x01(\t\x12\x14\n\x0cpayload_json\x18\x02 \x01(\t"[\n\x05Reply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\r\n\x05\x65rror\x18\x02 \x01(\t\x12\x13\n\x0b\x65rror_field\x18\x03 \x01(\t\x12\x14\n\x0cpayload_json\x18\x04 \x01(\t\x12\x0c\n\x04\x64\x61ta\x18\x05 \x01(\x0c\x62\x06proto3'
-)
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x0ctether.proto\x12\ttether.v1\x1a\x1fgoogle/protobuf/timestamp.proto\"P\n\x06Header\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\x0e\n\x06time_s\x18\x02 \x01(\x01\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01\"X\n\x04Pose\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.tether.v1.Vector3\x12*\n\x0borientation\x18\x02 \x01(\x0b\x32\x15.tether.v1.Quaternion\"\x84\x01\n\x06Wrench\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12!\n\x05\x66orce\x18\x02 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\"\n\x06torque\x18\x03 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x10\n\x08\x66rame_id\x18\x04 \x01(\t\"\xb6\x02\n\x08\x41rmState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\t\n\x01q\x18\x02 \x03(\x01\x12\n\n\x02\x64q\x18\x03 \x03(\x01\x12\r\n\x05tau_j\x18\x04 \x03(\x01\x12\x0f\n\x07tau_ext\x18\x05 \x03(\x01\x12 \n\x07\x65\x65_pose\x18\x06 \x01(\x0b\x32\x0f.tether.v1.Pose\x12\x10\n\x08\x65\x65_twist\x18\x07 \x03(\x01\x12&\n\nforce_base\x18\x08 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\'\n\x0btorque_base\x18\t \x01(\x0b\x32\x12.tether.v1.Vector3\x12\x17\n\x0fgripper_width_m\x18\n \x01(\x01\x12\x0c\n\x04mode\x18\x0b \x01(\t\x12\x14\n\x0c\x61\x63tive_skill\x18\x0c \x01(\t\x12\x0e\n\x06\x65rrors\x18\r \x03(\t\"i\n\x0cGripperState\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x12\n\nis_grasped\x18\x03 \x01(\x08\x12\x11\n\tis_moving\x18\x04 \x01(\x08\"\xc0\x02\n\x05\x45vent\x12!\n\x06header\x18\x01 \x01(\x0b\x32\x11.tether.v1.Header\x12#\n\x04kind\x18\x02 \x01(\x0e\x32\x15.tether.v1.Event.Kind\x12\x0e\n\x06source\x18\x03 \x01(\t\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\x14\n\x0c\x64\x65tails_json\x18\x05 \x01(\t\"\xb7\x01\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\x11\n\rSKILL_STARTED\x10\x01\x12\x0e\n\nTRANSITION\x10\x02\x12\x0b\n\x07\x43ONTACT\x10\x03\x12\x0e\n\nSKILL_DONE\x10\x04\x12\x10\n\x0cSKILL_FAILED\x10\x05\x12\x0f\n\x0bSAFETY_STOP\x10\x06\x12\x0c\n\x08REJECTED\x10\x07\x12\x10\n\x0cMODE_CHANGED\x10\x08\x12\x0c\n\x08WATCHDOG\x10\t\x12\x08\n\x04INFO\x10\n\"z\n\x0cTwistCommand\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12\r\n\x05twist\x18\x02 \x03(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x03 \x01(\x01\x12)\n\x05stamp\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0e\n\x06\x63lient\x18\x05 \x01(\t\"\x1d\n\x0bStopCommand\x12\x0e\n\x06reason\x18\x01 \x01(\t\"&\n\x05\x45rror\x12\x0e\n\x06reason\x18\x01 \x01(\t\x12\r\n\x05\x66ield\x18\x02 \x01(\t\"\x1d\n\x0bInfoRequest\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"\x8b\x07\n\tInfoReply\x12\x10\n\x08protocol\x18\x01 \x01(\t\x12\r\n\x05robot\x18\x02 \x01(\t\x12\x0b\n\x03pid\x18\x03 \x01(\x03\x12\x10\n\x08uptime_s\x18\x04 \x01(\x01\x12\x34\n\x08\x62\x61\x63kends\x18\x05 \x03(\x0b\x32\".tether.v1.InfoReply.BackendsEntry\x12\x0c\n\x04mode\x18\x06 \x01(\t\x12\r\n\x05modes\x18\x07 \x03(\t\x12\x14\n\x0c\x61\x63tive_skill\x18\x08 \x01(\t\x12\x0e\n\x06skills\x18\t \x03(\t\x12\x10\n\x08services\x18\n \x03(\t\x12\x30\n\x06topics\x18\x0b \x03(\x0b\x32 .tether.v1.InfoReply.TopicsEntry\x12\x12\n\nkey_prefix\x18\x0c \x01(\t\x12\x15\n\rstate_rate_hz\x18\r \x01(\x01\x12\x1b\n\x13\x64\x65\x66\x61ult_deadline_ms\x18\x0e \x01(\x01\x12\'\n\x06safety\x18\x0f \x01(\x0b\x32\x17.tether.v1.SafetyLimits\x12\x1a\n\x12\x66orce_limit_active\x18\x10 \x01(\x08\x12\x16\n\x0e\x63\x61mera_started\x18\x11 \x01(\x08\x12.\n\nrecordings\x18\x12 \x03(\x0b\x32\x1a.tether.v1.RecordingStatus\x12\x12\n\nrecord_dir\x18\x13 \x01(\t\x12\x0f\n\x07\x63lients\x18\x14 \x03(\t\x12+\n\ttransport\x18\x15 \x01(\x0b\x32\x18.tether.v1.TransportInfo\x12\x0f\n\x07threads\x18\x16 \x03(\t\x12;\n\x0c\x62\x61\x63kend_info\x18\x17 \x03(\x0b\x32%.tether.v1.InfoReply.BackendInfoEntry\x12\x41\n\x0f\x62\x61\x63kend_options\x18\x18 \x03(\x0b\x32(.tether.v1.InfoReply.BackendOptionsEntry\x1a/\n\rBackendsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\t:\x02\x38\x01\x1a-\n\x0bTopicsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\t:\x02\x38\x01\x1a\x32\n\x10\x42\x61\x63kendInfoEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\t:\x02\x38\x01\x1a\x35\n\x13\x42\x61\x63kendOptionsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\t:\x02\x38\x01\"\xc8\x02\n\x0cSafetyLimits\x12\x18\n\x10joint_margin_rad\x18\x01 \x01(\x01\x12\x1d\n\x15joint_stop_margin_rad\x18\x02 \x01(\x01\x12\x1e\n\x16velocity_stop_fraction\x18\x03 \x01(\x01\x12\x17\n\x0ftorque_fraction\x18\x04 \x01(\x01\x12\x19\n\x11workspace_lower_m\x18\x05 \x03(\x01\x12\x19\n\x11workspace_upper_m\x18\x06 \x03(\x01\x12\x1a\n\x12workspace_margin_m\x18\x07 \x01(\x01\x12\x18\n\x10workspace_stop_m\x18\x08 \x01(\x01\x12\x13\n\x0bmax_force_n\x18\t \x01(\x01\x12 \n\x18max_linear_speed_m_per_s\x18\n \x01(\x01\x12#\n\x1bmax_angular_speed_rad_per_s\x18\x0b \x01(\x01\"a\n\rTransportInfo\x12\x13\n\x0b\x63onfig_file\x18\x01 \x01(\t\x12\x0e\n\x06listen\x18\x02 \x03(\t\x12\x0f\n\x07\x63onnect\x18\x03 \x03(\t\x12\x1a\n\x12multicast_scouting\x18\x04 \x01(\x08\"\x1d\n\x0bTimeRequest\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"3\n\tTimeReply\x12\x0f\n\x07wall_ns\x18\x01 \x01(\x03\x12\x15\n\rdevice_time_s\x18\x02 \x01(\x01\"-\n\x0cStatsRequest\x12\r\n\x05reset\x18\x01 \x01(\x08\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"y\n\x0bPercentiles\x12\x10\n\x03p50\x18\x01 \x01(\x01H\x00\x88\x01\x01\x12\x10\n\x03p99\x18\x02 \x01(\x01H\x01\x88\x01\x01\x12\x10\n\x03max\x18\x03 \x01(\x01H\x02\x88\x01\x01\x12\x12\n\x05\x63ount\x18\x04 \x01(\x03H\x03\x88\x01\x01\x42\x06\n\x04_p50B\x06\n\x04_p99B\x06\n\x04_maxB\x08\n\x06_count\"\x80\x05\n\nStatsReply\x12\r\n\x05ticks\x18\x01 \x01(\x03\x12\x10\n\x08window_s\x18\x02 \x01(\x01\x12\r\n\x05paced\x18\x03 \x01(\x08\x12)\n\tperiod_us\x18\x04 \x01(\x0b\x32\x16.tether.v1.Percentiles\x12)\n\tjitter_us\x18\x05 \x01(\x0b\x32\x16.tether.v1.Percentiles\x12\x1a\n\rlate_fraction\x18\x06 \x01(\x01H\x00\x88\x01\x01\x12\x17\n\nlate_ticks\x18\x07 \x01(\x03H\x01\x88\x01\x01\x12\x14\n\x0clong_periods\x18\x08 \x01(\x03\x12\x0f\n\x07resyncs\x18\t \x01(\x03\x12\'\n\x07work_us\x18\n \x01(\x0b\x32\x16.tether.v1.Percentiles\x12\x10\n\x08overruns\x18\x0b \x01(\x03\x12\x32\n\x12\x63ommand_latency_us\x18\x0c \x01(\x0b\x32\x16.tether.v1.Percentiles\x12\x0e\n\x06rss_mb\x18\r \x01(\x01\x12\x13\n\x0bpeak_rss_mb\x18\x0e \x01(\x01\x12.\n\nrecordings\x18\x0f \x03(\x0b\x32\x1a.tether.v1.RecordingStatus\x12\x37\n\tpublished\x18\x10 \x03(\x0b\x32$.tether.v1.StatsReply.PublishedEntry\x12\x0e\n\x06\x65vents\x18\x11 \x01(\x03\x12\x30\n\x11\x63ycle_collections\x18\x12 \x03(\x0b\x32\x15.tether.v1.Collection\x1a\x30\n\x0ePublishedEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\x03:\x02\x38\x01\x42\x10\n\x0e_late_fractionB\r\n\x0b_late_ticks\"\'\n\nCollection\x12\r\n\x05\x66reed\x18\x01 \x01(\x03\x12\n\n\x02ms\x18\x02 \x01(\x01\"+\n\x0bModeRequest\x12\x0c\n\x04mode\x18\x01 \x01(\t\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"\x19\n\tModeReply\x12\x0c\n\x04mode\x18\x01 \x01(\t\"-\n\x0bStopRequest\x12\x0e\n\x06reason\x18\x01 \x01(\t\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"\x19\n\tStopReply\x12\x0c\n\x04mode\x18\x01 \x01(\t\"7\n\x11SkillStartRequest\x12\x12\n\nskill_json\x18\x01 \x01(\t\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"+\n\x0fSkillStartReply\x12\n\n\x02id\x18\x01 \x01(\t\x12\x0c\n\x04type\x18\x02 \x01(\t\";\n\x11SkillAbortRequest\x12\x0f\n\x02id\x18\x01 \x01(\tH\x00\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\tB\x05\n\x03_id\"<\n\x12SkillStatusRequest\x12\x0f\n\x02id\x18\x01 \x01(\tH\x00\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\tB\x05\n\x03_id\"\xa8\x01\n\x0bSkillRecord\x12\n\n\x02id\x18\x01 \x01(\t\x12\x0c\n\x04type\x18\x02 \x01(\t\x12\x0e\n\x06status\x18\x03 \x01(\t\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\x13\n\x0bresult_json\x18\x05 \x01(\t\x12\x11\n\tstarted_s\x18\x06 \x01(\x01\x12\x14\n\x07\x65nded_s\x18\x07 \x01(\x01H\x00\x88\x01\x01\x12\x14\n\x0csummary_json\x18\x08 \x01(\tB\n\n\x08_ended_s\"\x9b\x02\n\x0eGripperRequest\x12\x0e\n\x06\x61\x63tion\x18\x01 \x01(\t\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x1a\n\rspeed_m_per_s\x18\x03 \x01(\x01H\x00\x88\x01\x01\x12\x14\n\x07\x66orce_n\x18\x04 \x01(\x01H\x01\x88\x01\x01\x12\x1c\n\x0f\x65psilon_inner_m\x18\x05 \x01(\x01H\x02\x88\x01\x01\x12\x1c\n\x0f\x65psilon_outer_m\x18\x06 \x01(\x01H\x03\x88\x01\x01\x12\x16\n\ttimeout_s\x18\x07 \x01(\x01H\x04\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\tB\x10\n\x0e_speed_m_per_sB\n\n\x08_force_nB\x12\n\x10_epsilon_inner_mB\x12\n\x10_epsilon_outer_mB\x0c\n\n_timeout_s\"g\n\x0cGripperReply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\x0f\n\x07width_m\x18\x02 \x01(\x01\x12\x13\n\x0bmax_width_m\x18\x03 \x01(\x01\x12\x12\n\nis_grasped\x18\x04 \x01(\x08\x12\x11\n\tis_moving\x18\x05 \x01(\x08\"y\n\x0eMetadataRecord\x12\x37\n\x07\x65ntries\x18\x01 \x03(\x0b\x32&.tether.v1.MetadataRecord.EntriesEntry\x1a.\n\x0c\x45ntriesEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\t:\x02\x38\x01\"\xe0\x01\n\x12RecordStartRequest\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0e\n\x06topics\x18\x02 \x03(\t\x12=\n\x08metadata\x18\x03 \x03(\x0b\x32+.tether.v1.RecordStartRequest.MetadataEntry\x12\x11\n\toverwrite\x18\x04 \x01(\x08\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\x1aJ\n\rMetadataEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12(\n\x05value\x18\x02 \x01(\x0b\x32\x19.tether.v1.MetadataRecord:\x02\x38\x01\">\n\x10RecordStartReply\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0c\n\x04path\x18\x02 \x01(\t\x12\x0e\n\x06topics\x18\x03 \x03(\t\"\xef\x01\n\x11RecordStopRequest\x12\x11\n\x04name\x18\x01 \x01(\tH\x00\x88\x01\x01\x12<\n\x08metadata\x18\x02 \x03(\x0b\x32*.tether.v1.RecordStopRequest.MetadataEntry\x12\x16\n\tat_time_s\x18\x03 \x01(\x01H\x01\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\x1aJ\n\rMetadataEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12(\n\x05value\x18\x02 \x01(\x0b\x32\x19.tether.v1.MetadataRecord:\x02\x38\x01\x42\x07\n\x05_nameB\x0c\n\n_at_time_s\"\xbf\x01\n\x10RecordingSummary\x12\x0c\n\x04path\x18\x01 \x01(\t\x12\x37\n\x06\x63ounts\x18\x02 \x03(\x0b\x32\'.tether.v1.RecordingSummary.CountsEntry\x12\x10\n\x08messages\x18\x03 \x01(\x03\x12\x0f\n\x07\x64ropped\x18\x04 \x01(\x03\x12\x12\n\nduration_s\x18\x05 \x01(\x01\x1a-\n\x0b\x43ountsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\x03:\x02\x38\x01\"%\n\x13RecordStatusRequest\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"\xba\x01\n\x0fRecordingStatus\x12\x0c\n\x04path\x18\x01 \x01(\t\x12\x0e\n\x06queued\x18\x02 \x01(\x03\x12\x0f\n\x07\x64ropped\x18\x03 \x01(\x03\x12\x36\n\x06\x63ounts\x18\x04 \x03(\x0b\x32&.tether.v1.RecordingStatus.CountsEntry\x12\x11\n\trunning_s\x18\x05 \x01(\x01\x1a-\n\x0b\x43ountsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\x03:\x02\x38\x01\",\n\rRecordingFile\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\r\n\x05\x62ytes\x18\x02 \x01(\x03\"\x8c\x01\n\x11RecordStatusReply\x12.\n\nrecordings\x18\x01 \x03(\x0b\x32\x1a.tether.v1.RecordingStatus\x12\x0e\n\x06\x66older\x18\x02 \x01(\t\x12\'\n\x05\x66iles\x18\x03 \x03(\x0b\x32\x18.tether.v1.RecordingFile\x12\x0e\n\x06topics\x18\x04 \x03(\t\"b\n\x12RecordFetchRequest\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0e\n\x06offset\x18\x02 \x01(\x03\x12\x13\n\x06length\x18\x03 \x01(\x03H\x00\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\tB\t\n\x07_length\"L\n\x10RecordFetchReply\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0e\n\x06offset\x18\x02 \x01(\x03\x12\x0c\n\x04size\x18\x03 \x01(\x03\x12\x0c\n\x04\x64\x61ta\x18\x04 \x01(\x0c\"A\n\rFtBiasRequest\x12\x14\n\x07samples\x18\x01 \x01(\x03H\x00\x88\x01\x01\x12\x0e\n\x06\x63lient\x18\x0f \x01(\tB\n\n\x08_samples\"e\n\x0b\x46tBiasReply\x12\x0f\n\x07samples\x18\x01 \x01(\x03\x12!\n\x05\x66orce\x18\x02 \x01(\x0b\x32\x12.tether.v1.Vector3\x12\"\n\x06torque\x18\x03 \x01(\x0b\x32\x12.tether.v1.Vector3\"3\n\x11WorldResetRequest\x12\x0e\n\x06reason\x18\x01 \x01(\t\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"1\n\x0fWorldResetReply\x12\x11\n\tstate_seq\x18\x01 \x01(\x04\x12\x0b\n\x03how\x18\x02 \x01(\t\"%\n\x13OperatorDoneRequest\x12\x0e\n\x06\x63lient\x18\x0f \x01(\t\"&\n\x11OperatorDoneReply\x12\x11\n\twas_asked\x18\x01 \x01(\x08\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
-_builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, "tether_pb2", _globals)
+_builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'tether_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
-    DESCRIPTOR._loaded_options = None
-    _globals["_HEADER"]._serialized_start = 60
-    _globals["_HEADER"]._serialized_end = 140
-    _globals["_VECTOR3"]._serialized_start = 142
-    _globals["_VECTOR3"]._serialized_end = 184
-    _globals["_QUATERNION"]._serialized_start = 186
-    _globals["_QUATERNION"]._serialized_end = 242
-    _globals["_POSE"]._serialized_start = 244
-    _globals["_POSE"]._serialized_end = 332
-    _globals["_WRENCH"]._serialized_start = 335
-    _globals["_WRENCH"]._serialized_end = 467
-    _globals["_ARMSTATE"]._serialized_start = 470
-    _globals["_ARMSTATE"]._serialized_end = 780
-    _globals["_GRIPPERSTATE"]._serialized_start = 782
-    _globals["_GRIPPERSTATE"]._serialized_end = 887
-    _globals["_EVENT"]._serialized_start = 890
-    _globals["_EVENT"]._serialized_end = 1210
-    _globals["_EVENT_KIND"]._serialized_start = 1027
-    _globals["_EVENT_KIND"]._serialized_end = 1210
-    _globals["_TWISTCOMMAND"]._serialized_start = 1212
-    _globals["_TWISTCOMMAND"]._serialized_end = 1334
-    _globals["_STOPCOMMAND"]._serialized_start = 1336
-    _globals["_STOPCOMMAND"]._serialized_end = 1365
-    _globals["_REQUEST"]._serialized_start = 1367
-    _globals["_REQUEST"]._serialized_end = 1414
-    _globals["_REPLY"]._serialized_start = 1416
-    _globals["_REPLY"]._serialized_end = 1507
+  DESCRIPTOR._loaded_options = None
+  _globals['_INFOREPLY_BACKENDSENTRY']._loaded_options = None
+  _globals['_INFOREPLY_BACKENDSENTRY']._serialized_options = b'8\001'
+  _globals['_INFOREPLY_TOPICSENTRY']._loaded_options = None
+  _globals['_INFOREPLY_TOPICSENTRY']._serialized_options = b'8\001'
+  _globals['_INFOREPLY_BACKENDINFOENTRY']._loaded_options = None
+  _globals['_INFOREPLY_BACKENDINFOENTRY']._serialized_options = b'8\001'
+  _globals['_INFOREPLY_BACKENDOPTIONSENTRY']._loaded_options = None
+  _globals['_INFOREPLY_BACKENDOPTIONSENTRY']._serialized_options = b'8\001'
+  _globals['_STATSREPLY_PUBLISHEDENTRY']._loaded_options = None
+  _globals['_STATSREPLY_PUBLISHEDENTRY']._serialized_options = b'8\001'
+  _globals['_METADATARECORD_ENTRIESENTRY']._loaded_options = None
+  _globals['_METADATARECORD_ENTRIESENTRY']._serialized_options = b'8\001'
+  _globals['_RECORDSTARTREQUEST_METADATAENTRY']._loaded_options = None
+  _globals['_RECORDSTARTREQUEST_METADATAENTRY']._serialized_options = b'8\001'
+  _globals['_RECORDSTOPREQUEST_METADATAENTRY']._loaded_options = None
+  _globals['_RECORDSTOPREQUEST_METADATAENTRY']._serialized_options = b'8\001'
+  _globals['_RECORDINGSUMMARY_COUNTSENTRY']._loaded_options = None
+  _globals['_RECORDINGSUMMARY_COUNTSENTRY']._serialized_options = b'8\001'
+  _globals['_RECORDINGSTATUS_COUNTSENTRY']._loaded_options = None
+  _globals['_RECORDINGSTATUS_COUNTSENTRY']._serialized_options = b'8\001'
+  _globals['_HEADER']._serialized_start=60
+  _globals['_HEADER']._serialized_end=140
+  _globals['_VECTOR3']._serialized_start=142
+  _globals['_VECTOR3']._serialized_end=184
+  _globals['_QUATERNION']._serialized_start=186
+  _globals['_QUATERNION']._serialized_end=242
+  _globals['_POSE']._serialized_start=244
+  _globals['_POSE']._serialized_end=332
+  _globals['_WRENCH']._serialized_start=335
+  _globals['_WRENCH']._serialized_end=467
+  _globals['_ARMSTATE']._serialized_start=470
+  _globals['_ARMSTATE']._serialized_end=780
+  _globals['_GRIPPERSTATE']._serialized_start=782
+  _globals['_GRIPPERSTATE']._serialized_end=887
+  _globals['_EVENT']._serialized_start=890
+  _globals['_EVENT']._serialized_end=1210
+  _globals['_EVENT_KIND']._serialized_start=1027
+  _globals['_EVENT_KIND']._serialized_end=1210
+  _globals['_TWISTCOMMAND']._serialized_start=1212
+  _globals['_TWISTCOMMAND']._serialized_end=1334
+  _globals['_STOPCOMMAND']._serialized_start=1336
+  _globals['_STOPCOMMAND']._serialized_end=1365
+  _globals['_ERROR']._serialized_start=1367
+  _globals['_ERROR']._serialized_end=1405
+  _globals['_INFOREQUEST']._serialized_start=1407
+  _globals['_INFOREQUEST']._serialized_end=1436
+  _globals['_INFOREPLY']._serialized_start=1439
+  _globals['_INFOREPLY']._serialized_end=2346
+  _globals['_INFOREPLY_BACKENDSENTRY']._serialized_start=2145
+  _globals['_INFOREPLY_BACKENDSENTRY']._serialized_end=2192
+  _globals['_INFOREPLY_TOPICSENTRY']._serialized_start=2194
+  _globals['_INFOREPLY_TOPICSENTRY']._serialized_end=2239
+  _globals['_INFOREPLY_BACKENDINFOENTRY']._serialized_start=2241
+  _globals['_INFOREPLY_BACKENDINFOENTRY']._serialized_end=2291
+  _globals['_INFOREPLY_BACKENDOPTIONSENTRY']._serialized_start=2293
+  _globals['_INFOREPLY_BACKENDOPTIONSENTRY']._serialized_end=2346
+  _globals['_SAFETYLIMITS']._serialized_start=2349
+  _globals['_SAFETYLIMITS']._serialized_end=2677
+  _globals['_TRANSPORTINFO']._serialized_start=2679
+  _globals['_TRANSPORTINFO']._serialized_end=2776
+  _globals['_TIMEREQUEST']._serialized_start=2778
+  _globals['_TIMEREQUEST']._serialized_end=2807
+  _globals['_TIMEREPLY']._serialized_start=2809
+  _globals['_TIMEREPLY']._serialized_end=2860
+  _globals['_STATSREQUEST']._serialized_start=2862
+  _globals['_STATSREQUEST']._serialized_end=2907
+  _globals['_PERCENTILES']._serialized_start=2909
+  _globals['_PERCENTILES']._serialized_end=3030
+  _globals['_STATSREPLY']._serialized_start=3033
+  _globals['_STATSREPLY']._serialized_end=3673
+  _globals['_STATSREPLY_PUBLISHEDENTRY']._serialized_start=3592
+  _globals['_STATSREPLY_PUBLISHEDENTRY']._serialized_end=3640
+  _globals['_COLLECTION']._serialized_start=3675
+  _globals['_COLLECTION']._serialized_end=3714
+  _globals['_MODEREQUEST']._serialized_start=3716
+  _globals['_MODEREQUEST']._serialized_end=3759
+  _globals['_MODEREPLY']._serialized_start=3761
+  _globals['_MODEREPLY']._serialized_end=3786
+  _globals['_STOPREQUEST']._serialized_start=3788
+  _globals['_STOPREQUEST']._serialized_end=3833
+  _globals['_STOPREPLY']._serialized_start=3835
+  _globals['_STOPREPLY']._serialized_end=3860
+  _globals['_SKILLSTARTREQUEST']._serialized_start=3862
+  _globals['_SKILLSTARTREQUEST']._serialized_end=3917
+  _globals['_SKILLSTARTREPLY']._serialized_start=3919
+  _globals['_SKILLSTARTREPLY']._serialized_end=3962
+  _globals['_SKILLABORTREQUEST']._serialized_start=3964
+  _globals['_SKILLABORTREQUEST']._serialized_end=4023
+  _globals['_SKILLSTATUSREQUEST']._serialized_start=4025
+  _globals['_SKILLSTATUSREQUEST']._serialized_end=4085
+  _globals['_SKILLRECORD']._serialized_start=4088
+  _globals['_SKILLRECORD']._serialized_end=4256
+  _globals['_GRIPPERREQUEST']._serialized_start=4259
+  _globals['_GRIPPERREQUEST']._serialized_end=4542
+  _globals['_GRIPPERREPLY']._serialized_start=4544
+  _globals['_GRIPPERREPLY']._serialized_end=4647
+  _globals['_METADATARECORD']._serialized_start=4649
+  _globals['_METADATARECORD']._serialized_end=4770
+  _globals['_METADATARECORD_ENTRIESENTRY']._serialized_start=4724
+  _globals['_METADATARECORD_ENTRIESENTRY']._serialized_end=4770
+  _globals['_RECORDSTARTREQUEST']._serialized_start=4773
+  _globals['_RECORDSTARTREQUEST']._serialized_end=4997
+  _globals['_RECORDSTARTREQUEST_METADATAENTRY']._serialized_start=4923
+  _globals['_RECORDSTARTREQUEST_METADATAENTRY']._serialized_end=4997
+  _globals['_RECORDSTARTREPLY']._serialized_start=4999
+  _globals['_RECORDSTARTREPLY']._serialized_end=5061
+  _globals['_RECORDSTOPREQUEST']._serialized_start=5064
+  _globals['_RECORDSTOPREQUEST']._serialized_end=5303
+  _globals['_RECORDSTOPREQUEST_METADATAENTRY']._serialized_start=4923
+  _globals['_RECORDSTOPREQUEST_METADATAENTRY']._serialized_end=4997
+  _globals['_RECORDINGSUMMARY']._serialized_start=5306
+  _globals['_RECORDINGSUMMARY']._serialized_end=5497
+  _globals['_RECORDINGSUMMARY_COUNTSENTRY']._serialized_start=5452
+  _globals['_RECORDINGSUMMARY_COUNTSENTRY']._serialized_end=5497
+  _globals['_RECORDSTATUSREQUEST']._serialized_start=5499
+  _globals['_RECORDSTATUSREQUEST']._serialized_end=5536
+  _globals['_RECORDINGSTATUS']._serialized_start=5539
+  _globals['_RECORDINGSTATUS']._serialized_end=5725
+  _globals['_RECORDINGSTATUS_COUNTSENTRY']._serialized_start=5452
+  _globals['_RECORDINGSTATUS_COUNTSENTRY']._serialized_end=5497
+  _globals['_RECORDINGFILE']._serialized_start=5727
+  _globals['_RECORDINGFILE']._serialized_end=5771
+  _globals['_RECORDSTATUSREPLY']._serialized_start=5774
+  _globals['_RECORDSTATUSREPLY']._serialized_end=5914
+  _globals['_RECORDFETCHREQUEST']._serialized_start=5916
+  _globals['_RECORDFETCHREQUEST']._serialized_end=6014
+  _globals['_RECORDFETCHREPLY']._serialized_start=6016
+  _globals['_RECORDFETCHREPLY']._serialized_end=6092
+  _globals['_FTBIASREQUEST']._serialized_start=6094
+  _globals['_FTBIASREQUEST']._serialized_end=6159
+  _globals['_FTBIASREPLY']._serialized_start=6161
+  _globals['_FTBIASREPLY']._serialized_end=6262
+  _globals['_WORLDRESETREQUEST']._serialized_start=6264
+  _globals['_WORLDRESETREQUEST']._serialized_end=6315
+  _globals['_WORLDRESETREPLY']._serialized_start=6317
+  _globals['_WORLDRESETREPLY']._serialized_end=6366
+  _globals['_OPERATORDONEREQUEST']._serialized_start=6368
+  _globals['_OPERATORDONEREQUEST']._serialized_end=6405
+  _globals['_OPERATORDONEREPLY']._serialized_start=6407
+  _globals['_OPERATORDONEREPLY']._serialized_end=6445
 # @@protoc_insertion_point(module_scope)

@@ -17,7 +17,7 @@ Each failure raises ``WireError`` naming the part that was wrong; nothing has be
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import zenoh
 from google.protobuf.message import DecodeError, Message
@@ -90,10 +90,17 @@ def unknown_field(msg: Message, prefix: str = "") -> str:
     unknown = UnknownFieldSet(msg)
     if len(unknown):
         return f"{prefix}#{unknown[0].field_number}"
+    children: Any
     for descriptor, value in msg.ListFields():
-        if descriptor.message_type is None:
+        kind = descriptor.message_type
+        if kind is None:
             continue
-        children = value if descriptor.is_repeated else (value,)
+        if kind.GetOptions().map_entry:  # a map: only message values can hold unknowns
+            if kind.fields_by_name["value"].message_type is None:
+                continue
+            children = list(value.values())
+        else:
+            children = value if descriptor.is_repeated else (value,)
         for child in children:
             found = unknown_field(child, f"{prefix}{descriptor.name}.")
             if found:

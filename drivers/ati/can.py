@@ -17,19 +17,34 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field, PlainValidator, Strict
 
 from drivers.ati import can_protocol as proto
 from drivers.ati._stream import StreamedSensor, WrenchStream
 from drivers.ati.calibration import check_calibration_matrix
-from drivers.config import ConfigError, check_int, check_number, check_transform
+from drivers.config import ConfigError, Transform
 from drivers.errors import DeviceConnectionError
+from drivers.schema import Finite, Integer, limits, validated
 
 _SETUP_TRIES = 3
 _SETUP_TIMEOUT_S = 0.1
+
+
+_INTERFACE = Field(min_length=1, description="a python-can interface name, e.g. socketcan")
+
+
+def _channel(value: object) -> str | int:
+    if isinstance(value, bool) or not isinstance(value, str | int):
+        raise ValueError(f"expected a channel name, got {value!r}")
+    return value
+
+
+def _calibration(value: object) -> NDArray[np.float64]:
+    return check_calibration_matrix("", value)
 
 
 class AtiCanSensor(StreamedSensor):
@@ -50,39 +65,30 @@ class AtiCanSensor(StreamedSensor):
 
     backend = "ati_can"
 
+    @validated(ConfigError)
     def __init__(
         self,
-        interface: str = "socketcan",
-        channel: str = "can0",
-        bitrate: int = 1_000_000,
-        base_id: int = 0x7F,
-        calibration_index: int = 0,
-        calibration_matrix: ArrayLike | None = None,
-        counts_per_force: float | None = None,
-        counts_per_torque: float | None = None,
-        rate_hz: float = 500.0,
-        response_timeout_s: float = 0.005,
-        connect_timeout_s: float = 1.0,
-        flange_to_sensor: ArrayLike | None = None,
+        interface: Annotated[str, Strict(), _INTERFACE] = "socketcan",
+        channel: Annotated[str | int, PlainValidator(_channel)] = "can0",
+        bitrate: Annotated[Integer, limits(10_000, 1_000_000, "bit/s")] = 1_000_000,
+        base_id: Annotated[Integer, limits(0, 0x7F)] = 0x7F,
+        calibration_index: Annotated[Integer, limits(0, 15)] = 0,
+        calibration_matrix: Annotated[ArrayLike, PlainValidator(_calibration)] | None = None,
+        counts_per_force: Annotated[Finite, limits(1e-6, 1e12, "counts/N")] | None = None,
+        counts_per_torque: Annotated[Finite, limits(1e-6, 1e12, "counts/Nm")] | None = None,
+        rate_hz: Annotated[Finite, limits(1.0, 2000.0, "Hz")] = 500.0,
+        response_timeout_s: Annotated[Finite, limits(1e-4, 1.0, "s")] = 0.005,
+        connect_timeout_s: Annotated[Finite, limits(0.0, 60.0, "s")] = 1.0,
+        flange_to_sensor: Transform | None = None,
         bus_options: Mapping[str, Any] | None = None,
     ) -> None:
         super().__init__()
-        if not isinstance(interface, str) or not interface:
-            raise ConfigError(
-                "interface", f"expected a python-can interface name, got {interface!r}"
-            )
-        if not isinstance(channel, str | int):
-            raise ConfigError("channel", f"expected a channel name, got {channel!r}")
         self._interface = interface
         self._channel = channel
-        self._bitrate = check_int("bitrate", bitrate, 10_000, 1_000_000)
-        self._base = check_int("base_id", base_id, 0, 0x7F)
-        self._cal_index = check_int("calibration_index", calibration_index, 0, 15)
-        self._matrix_cfg = (
-            None
-            if calibration_matrix is None
-            else check_calibration_matrix("calibration_matrix", calibration_matrix)
-        )
+        self._bitrate = bitrate
+        self._base = base_id
+        self._cal_index = calibration_index
+        self._matrix_cfg = None if calibration_matrix is None else np.asarray(calibration_matrix)
         if (counts_per_force is None) != (counts_per_torque is None):
             raise ConfigError(
                 "counts_per_torque" if counts_per_torque is None else "counts_per_force",
@@ -91,23 +97,14 @@ class AtiCanSensor(StreamedSensor):
         self._counts_cfg = (
             None
             if counts_per_force is None or counts_per_torque is None
-            else (
-                check_number("counts_per_force", counts_per_force, 1e-6, 1e12, "counts/N"),
-                check_number("counts_per_torque", counts_per_torque, 1e-6, 1e12, "counts/Nm"),
-            )
+            else (counts_per_force, counts_per_torque)
         )
-        self._rate = check_number("rate_hz", rate_hz, 1.0, 2000.0, "Hz")
-        self._response_timeout = check_number(
-            "response_timeout_s", response_timeout_s, 1e-4, 1.0, "s"
-        )
-        self._connect_timeout = check_number("connect_timeout_s", connect_timeout_s, 0.0, 60.0, "s")
+        self._rate = rate_hz
+        self._response_timeout = response_timeout_s
+        self._connect_timeout = connect_timeout_s
         self._flange_to_sensor = (
-            np.eye(4)
-            if flange_to_sensor is None
-            else check_transform("flange_to_sensor", flange_to_sensor)
+            np.eye(4) if flange_to_sensor is None else np.asarray(flange_to_sensor)
         )
-        if bus_options is not None and not isinstance(bus_options, Mapping):
-            raise ConfigError("bus_options", f"expected a table of keywords, got {bus_options!r}")
         self._bus_options = dict(bus_options or {})
         self._describe = f"ATI CAN sensor 0x{self._base:02x} on {interface}:{channel}"
         self._stream = WrenchStream(self._describe)

@@ -17,15 +17,16 @@ from __future__ import annotations
 import socket
 import threading
 import time
+from typing import Annotated
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from drivers.ati import rdt
 from drivers.ati._stream import StreamedSensor, WrenchStream
 from drivers.ati.calibration import NetFtSettings, fetch_netft_settings
-from drivers.config import check_host, check_int, check_number, check_transform
+from drivers.config import ConfigError, Host, Port, Transform
 from drivers.errors import DeviceConnectionError
+from drivers.schema import Finite, Flag, limits, validated
 
 #: The Net F/T's factory address.
 DEFAULT_SENSOR_IP = "192.168.1.1"
@@ -53,43 +54,37 @@ class NetFtSensor(StreamedSensor):
 
     backend = "netft"
 
+    @validated(ConfigError)
     def __init__(
         self,
-        sensor_ip: str = DEFAULT_SENSOR_IP,
-        port: int = rdt.RDT_PORT,
-        rate_hz: float = 1000.0,
-        counts_per_force: float = 1_000_000.0,
-        counts_per_torque: float = 1_000_000.0,
-        counts_from_device: bool = False,
-        http_port: int = 80,
-        flange_to_sensor: ArrayLike | None = None,
-        connect_timeout_s: float = 1.0,
-        restart_after_s: float = 0.25,
-        reject_status: bool = True,
-        max_force_n: float = 5000.0,
-        max_torque_nm: float = 500.0,
+        sensor_ip: Host = DEFAULT_SENSOR_IP,
+        port: Port = rdt.RDT_PORT,
+        rate_hz: Annotated[Finite, limits(1.0, 10_000.0, "Hz")] = 1000.0,
+        counts_per_force: Annotated[Finite, limits(1e-6, 1e12, "counts/N")] = 1_000_000.0,
+        counts_per_torque: Annotated[Finite, limits(1e-6, 1e12, "counts/Nm")] = 1_000_000.0,
+        counts_from_device: Flag = False,
+        http_port: Port = 80,
+        flange_to_sensor: Transform | None = None,
+        connect_timeout_s: Annotated[Finite, limits(0.0, 60.0, "s")] = 1.0,
+        restart_after_s: Annotated[Finite, limits(0.001, 60.0, "s")] = 0.25,
+        reject_status: Flag = True,
+        max_force_n: Annotated[Finite, limits(0.0, 1e6, "N")] = 5000.0,
+        max_torque_nm: Annotated[Finite, limits(0.0, 1e6, "Nm")] = 500.0,
     ) -> None:
         super().__init__()
-        self._ip = check_host("sensor_ip", sensor_ip)
-        self._port = check_int("port", port, 1, 65535)
-        self._rate = check_number("rate_hz", rate_hz, 1.0, 10_000.0, "Hz")
-        cpf = check_number("counts_per_force", counts_per_force, 1e-6, 1e12, "counts/N")
-        cpt = check_number("counts_per_torque", counts_per_torque, 1e-6, 1e12, "counts/Nm")
-        self._settings = NetFtSettings(cpf, cpt, self._rate)
-        self._from_device = bool(counts_from_device)
-        self._http_port = check_int("http_port", http_port, 1, 65535)
+        self._ip = sensor_ip
+        self._port = port
+        self._rate = rate_hz
+        self._settings = NetFtSettings(counts_per_force, counts_per_torque, self._rate)
+        self._from_device = counts_from_device
+        self._http_port = http_port
         self._flange_to_sensor = (
-            np.eye(4)
-            if flange_to_sensor is None
-            else check_transform("flange_to_sensor", flange_to_sensor)
+            np.eye(4) if flange_to_sensor is None else np.asarray(flange_to_sensor)
         )
-        self._connect_timeout = check_number("connect_timeout_s", connect_timeout_s, 0.0, 60.0, "s")
-        self._restart_after = check_number("restart_after_s", restart_after_s, 0.001, 60.0, "s")
-        self._reject_status = bool(reject_status)
-        self._max = np.array(
-            [check_number("max_force_n", max_force_n, 0.0, 1e6, "N")] * 3
-            + [check_number("max_torque_nm", max_torque_nm, 0.0, 1e6, "Nm")] * 3
-        )
+        self._connect_timeout = connect_timeout_s
+        self._restart_after = restart_after_s
+        self._reject_status = reject_status
+        self._max = np.array([max_force_n] * 3 + [max_torque_nm] * 3)
         self._stream = WrenchStream(f"Net F/T at {self._ip}:{self._port}")
         self._sock: socket.socket | None = None
         self._thread: threading.Thread | None = None

@@ -14,8 +14,7 @@ a DeviceConnectionError, and every later call raises it until ``close()`` and ``
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,15 +30,7 @@ from drivers.arm import (
     JointVelocityCommand,
     TorqueCommand,
 )
-from drivers.config import (
-    ConfigError,
-    check_array,
-    check_choice,
-    check_host,
-    check_int,
-    check_number,
-    check_transform,
-)
+from drivers.config import ConfigError, Host, Transform
 from drivers.errors import ControlError, DeviceConnectionError, DriverError
 from drivers.franka._libfranka import (
     arm_state,
@@ -53,13 +44,12 @@ from drivers.franka._libfranka import (
 from drivers.franka.loop import TICK_S, LoopReport, LoopStats, RealtimeSection, SchedulerSnapshot
 from drivers.franka.model import FrankaModel
 from drivers.franka.rate_limit import CARTESIAN_LIMITS, JOINT_LIMITS, VelocityRateLimiter
+from drivers.schema import Finite, Flag, Integer, array_of, limits, validated
 
 #: The Panda's address on its FCI network (Franka's default).
 DEFAULT_ROBOT_IP = "172.16.0.2"
-_REALTIME = ("enforce", "ignore")
 #: Robot ticks to wait for the errors to clear after automatic error recovery.
 _RECOVERY_SETTLE_TICKS = 100
-_VELOCITY_CONTROLLERS = ("joint_impedance", "cartesian_impedance")
 
 
 class FrankaArm(Arm):
@@ -87,55 +77,45 @@ class FrankaArm(Arm):
 
     backend = "franka"
 
+    @validated(ConfigError)
     def __init__(
         self,
-        robot_ip: str = DEFAULT_ROBOT_IP,
-        realtime: str = "enforce",
-        velocity_controller: str = "joint_impedance",
-        flange_to_ee: ArrayLike | None = None,
-        load_mass_kg: float = 0.0,
-        load_com_m: Sequence[float] = (0.0, 0.0, 0.0),
-        load_inertia_kg_m2: ArrayLike | None = None,
-        collision_torque_nm: Sequence[float] | None = None,
-        collision_force_n: Sequence[float] | None = None,
-        stop_ramp_s: float = 1.0,
-        tune_process: bool = True,
-        rt_priority: int = 99,
+        robot_ip: Host = DEFAULT_ROBOT_IP,
+        realtime: Literal["enforce", "ignore"] = "enforce",
+        velocity_controller: Literal["joint_impedance", "cartesian_impedance"] = "joint_impedance",
+        flange_to_ee: Transform | None = None,
+        load_mass_kg: Annotated[Finite, limits(0.0, 3.0, "kg")] = 0.0,
+        load_com_m: Annotated[ArrayLike, array_of((3,))] = (0.0, 0.0, 0.0),
+        load_inertia_kg_m2: Annotated[ArrayLike, array_of((3, 3))] | None = None,
+        collision_torque_nm: Annotated[ArrayLike, array_of((DOF,))] | None = None,
+        collision_force_n: Annotated[ArrayLike, array_of((6,))] | None = None,
+        stop_ramp_s: Annotated[Finite, limits(0.0, 10.0, "s")] = 1.0,
+        tune_process: Flag = True,
+        rt_priority: Annotated[Integer, limits(1, 99)] = 99,
     ) -> None:
         super().__init__()
-        self._robot_ip = check_host("robot_ip", robot_ip)
-        self._realtime = check_choice("realtime", realtime, _REALTIME)
-        self._velocity_controller = check_choice(
-            "velocity_controller", velocity_controller, _VELOCITY_CONTROLLERS
+        self._robot_ip = robot_ip
+        self._realtime = realtime
+        self._velocity_controller = velocity_controller
+        self._ee_request = None if flange_to_ee is None else np.asarray(flange_to_ee)
+        self._load_mass = load_mass_kg
+        self._load_com = np.asarray(load_com_m)
+        self._load_inertia = (
+            np.zeros((3, 3)) if load_inertia_kg_m2 is None else np.asarray(load_inertia_kg_m2)
         )
-        self._ee_request = (
-            None if flange_to_ee is None else check_transform("flange_to_ee", flange_to_ee)
-        )
-        self._load_mass = check_number("load_mass_kg", load_mass_kg, 0.0, 3.0, "kg")
-        self._load_com = check_array("load_com_m", load_com_m, (3,))
-        inertia = np.zeros((3, 3)) if load_inertia_kg_m2 is None else load_inertia_kg_m2
-        self._load_inertia = check_array("load_inertia_kg_m2", inertia, (3, 3))
         self._collision_torque = (
-            None
-            if collision_torque_nm is None
-            else check_array("collision_torque_nm", collision_torque_nm, (DOF,))
+            None if collision_torque_nm is None else np.asarray(collision_torque_nm)
         )
-        self._collision_force = (
-            None
-            if collision_force_n is None
-            else check_array("collision_force_n", collision_force_n, (6,))
-        )
+        self._collision_force = None if collision_force_n is None else np.asarray(collision_force_n)
         if (self._collision_torque is None) != (self._collision_force is None):
             missing = (
                 "collision_force_n" if self._collision_force is None else "collision_torque_nm"
             )
             raise ConfigError(missing, "collision thresholds come as a pair: give both or neither")
-        self._stop_ramp_ticks = int(
-            check_number("stop_ramp_s", stop_ramp_s, 0.0, 10.0, "s") / TICK_S
-        )
-        priority = check_int("rt_priority", rt_priority, 1, 99)
+        self._stop_ramp_ticks = int(stop_ramp_s / TICK_S)
+        priority = rt_priority
         self._realtime_section = RealtimeSection(
-            tune_interpreter=bool(tune_process),
+            tune_interpreter=tune_process,
             fifo_priority=priority,
             fifo_required=self._realtime == "enforce",
         )

@@ -10,12 +10,14 @@ has no "moving" flag; ``is_moving`` here is True while one of our commands is in
 from __future__ import annotations
 
 import threading
+from typing import Annotated
 
-from drivers.config import check_host, check_number
+from drivers.config import ConfigError, Host
 from drivers.errors import ControlError, DeviceConnectionError, DeviceTimeoutError
 from drivers.franka.arm import DEFAULT_ROBOT_IP
 from drivers.franka.hand_link import GRASP, MOVE, Command, HandLink, Status
 from drivers.gripper import Gripper, GripperState
+from drivers.schema import Finite, limits, validated
 
 #: How long the hand may take to acknowledge a stop [s].
 _STOP_GRACE_S = 2.0
@@ -29,12 +31,15 @@ class FrankaGripper(Gripper):
 
     backend = "franka"
 
+    @validated(ConfigError)
     def __init__(
-        self, robot_ip: str = DEFAULT_ROBOT_IP, stop_grace_s: float = _STOP_GRACE_S
+        self,
+        robot_ip: Host = DEFAULT_ROBOT_IP,
+        stop_grace_s: Annotated[Finite, limits(0.0, 60.0, "s")] = _STOP_GRACE_S,
     ) -> None:
         super().__init__()
-        self._robot_ip = check_host("robot_ip", robot_ip)
-        self._grace = check_number("stop_grace_s", stop_grace_s, 0.0, 60.0, "s")
+        self._robot_ip = robot_ip
+        self._grace = stop_grace_s
         self._link: HandLink | None = None
         self._busy = threading.Lock()
         self._moving = False

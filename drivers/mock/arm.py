@@ -59,6 +59,8 @@ class MockArmModel(ArmModel):
 class MockArm(Arm):
     """Args: initial_q: Joint positions (7,) [rad] at connect (the Panda's ready pose)."""
 
+    paced_by_caller = True  # read_once integrates one tick at once, whenever it is called
+
     def __init__(self, initial_q: NDArray[np.float64] | None = None) -> None:
         super().__init__()
         self._q0 = READY_Q.copy() if initial_q is None else np.asarray(initial_q, dtype=float)

@@ -10,14 +10,16 @@ live device, with the same code path.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
+from pydantic import AfterValidator, Strict
 
 from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
-from drivers.config import ConfigError, check_int, check_transform
+from drivers.config import ConfigError, Transform
 from drivers.errors import DeviceConnectionError, DeviceTimeoutError
+from drivers.schema import Integer, limits, validated
 
 #: The D435i's colour modes at 30 Hz (width, height); depth runs at the same size.
 _RESOLUTIONS = ((320, 240), (424, 240), (640, 360), (640, 480), (848, 480), (1280, 720))
@@ -35,6 +37,12 @@ def _realsense() -> Any:
     return rs
 
 
+def _serial(value: str) -> str:
+    if not value.strip():
+        raise ValueError(f"expected the camera's serial number, got {value!r}")
+    return value
+
+
 class RealSenseCamera(RgbdCamera):
     """Args:
     serial: Serial number of the camera to open; None opens the only one attached.
@@ -46,38 +54,33 @@ class RealSenseCamera(RgbdCamera):
 
     backend = "realsense"
 
+    @validated(ConfigError)
     def __init__(
         self,
-        serial: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        fps: int = 30,
-        flange_to_camera: ArrayLike | None = None,
+        serial: Annotated[str, Strict(), AfterValidator(_serial)] | None = None,
+        width: Annotated[Integer, limits(1, 4096, "px")] = 640,
+        height: Annotated[Integer, limits(1, 4096, "px")] = 480,
+        fps: Annotated[Integer, limits(1, 300, "Hz")] = 30,
+        flange_to_camera: Transform | None = None,
         playback_file: str | Path | None = None,
     ) -> None:
         super().__init__()
-        if serial is not None and (not isinstance(serial, str) or not serial.strip()):
-            raise ConfigError(
-                "serial", f"expected the camera's serial number as a string, got {serial!r}"
-            )
         self._serial = serial
-        self._width = check_int("width", width, 1, 4096)
-        self._height = check_int("height", height, 1, 4096)
+        self._width = width
+        self._height = height
         if playback_file is None and (self._width, self._height) not in _RESOLUTIONS:
             raise ConfigError(
                 "width",
                 f"{width}×{height} is not a D435i colour mode; valid: "
                 + ", ".join(f"{w}×{h}" for w, h in _RESOLUTIONS),
             )
-        self._fps = check_int("fps", fps, 1, 300)
+        self._fps = fps
         if playback_file is None and self._fps not in _FPS:
             raise ConfigError(
                 "fps", f"{fps} is not a D435i rate; valid: {', '.join(map(str, _FPS))}"
             )
         self._flange_to_camera = (
-            np.eye(4)
-            if flange_to_camera is None
-            else check_transform("flange_to_camera", flange_to_camera)
+            np.eye(4) if flange_to_camera is None else np.asarray(flange_to_camera)
         )
         self._playback = None if playback_file is None else Path(playback_file)
         self._pipeline: Any = None

@@ -15,17 +15,17 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from controller.trajectory import CartesianTrajectory
+from drivers.spatial import quat_wxyz_from_xyzw, quat_xyzw_from_wxyz
 
 #: Weights per dimension: enough to reproduce a few-second lock demonstration closely.
 N_WEIGHTS = 40
 
 
-def _pose_rows(
+def _pose_rows_wxyz(
     positions: NDArray[np.float64], rotations: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """(N, 7) rows of position and quaternion (w, x, y, z), as movement_primitives uses."""
-    quat_xyzw = Rotation.from_matrix(rotations).as_quat()
-    quat_wxyz = quat_xyzw[:, [3, 0, 1, 2]]
+    quat_wxyz = quat_wxyz_from_xyzw(Rotation.from_matrix(rotations).as_quat())
     # Keep consecutive quaternions on one hemisphere so the DMP sees a continuous signal.
     for i in range(1, len(quat_wxyz)):
         if quat_wxyz[i] @ quat_wxyz[i - 1] < 0:
@@ -52,21 +52,21 @@ def dmp_trajectory(
         dt_s: DMP integration step of the rollout [s].
     """
     t = np.asarray(times_s, dtype=np.float64) - float(times_s[0])
-    rows = _pose_rows(positions, rotations)
+    rows = _pose_rows_wxyz(positions, rotations)
     dmp = CartesianDMP(
         execution_time=float(t[-1]), dt=dt_s, n_weights_per_dim=N_WEIGHTS, int_dt=0.001
     )
     dmp.imitate(t, rows)
-    start = _pose_rows(start_position[None, :], start_rotation[None, :, :])[0]
+    start = _pose_rows_wxyz(start_position[None, :], start_rotation[None, :, :])[0]
     goal = rows[-1].copy()
     goal[:3] = start[:3] + (rows[-1, :3] - rows[0, :3])
     # Orientation goal: the demonstrated change of orientation, applied to the new start.
     change = Rotation.from_matrix(rotations[-1]) * Rotation.from_matrix(rotations[0]).inv()
     goal_rot = change * Rotation.from_matrix(start_rotation)
-    goal[3:] = goal_rot.as_quat()[[3, 0, 1, 2]]
+    goal[3:] = quat_wxyz_from_xyzw(goal_rot.as_quat())
     dmp.configure(start_y=start, goal_y=goal)
     out_t, out_y = dmp.open_loop()
-    rot = Rotation.from_quat(out_y[:, [4, 5, 6, 3]]).as_matrix()
+    rot = Rotation.from_quat(quat_xyzw_from_wxyz(out_y[:, 3:])).as_matrix()
     wrenches = None
     if applied_forces is not None:
         scaled = np.interp(out_t / out_t[-1], t / t[-1], np.arange(len(t)))

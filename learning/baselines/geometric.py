@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from controller.trajectory import CartesianTrajectory
+from drivers.spatial import so3_exp
 from learning.segmentation import Segment
 
 #: A revolute model must explain the points this much better than a line to be chosen.
@@ -93,10 +93,6 @@ def fit_segment(points: NDArray[np.float64]) -> JointModel:
     return line
 
 
-def _rotation_about(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
-    return Rotation.from_rotvec(axis * angle).as_matrix()  # type: ignore[no-any-return]
-
-
 def geometric_trajectory(
     times_s: NDArray[np.float64],
     positions: NDArray[np.float64],
@@ -122,7 +118,7 @@ def geometric_trajectory(
             if model.kind == "prismatic":
                 p, r = begin_p + model.axis * model.amount * s, begin_r
             else:
-                turn = _rotation_about(model.axis, model.amount * s)
+                turn = so3_exp(model.axis * (model.amount * s))
                 p, r = centre + turn @ (begin_p - centre), turn @ begin_r
             out_t.append(t + s * duration)
             out_p.append(p)

@@ -27,8 +27,8 @@ from drivers.arm import (
 )
 from drivers.errors import ControlError
 from drivers.panda.reflex import rate_limit_torque, reflex_errors
-from drivers.simulation import SimulationControl
 from sim.backends._world_device import WorldAttachment
+from sim.control import SimulationControl
 from sim.rig.hand import flange_to_ee
 from sim.rig.names import RigNames
 from sim.teacher import Teacher
@@ -129,6 +129,10 @@ class SimArm(Arm, SimulationControl):
     def world(self) -> SimWorld:
         self._require_connected()
         return self._world
+
+    @property
+    def real_time(self) -> bool:
+        return self.world.pace is Pace.REALTIME
 
     @property
     def model(self) -> ArmModel:

@@ -5,12 +5,13 @@ the files in ``specs/``; see README.md for the parameters and the contact settin
 """
 
 from sim.mechanisms.base import Mechanism, PathSegment
-from sim.mechanisms.spec import MechanismSpec, load_spec, named_instances
+from sim.mechanisms.spec import MechanismSpec, MechanismSpecError, load_spec, named_instances
 from sim.mechanisms.state import MechanismState
 
 __all__ = [
     "Mechanism",
     "MechanismSpec",
+    "MechanismSpecError",
     "MechanismState",
     "PathSegment",
     "load_spec",

@@ -10,28 +10,26 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import with_config
 
-from sim.mechanisms.params import limits
-from sim.rig.transforms import quat_axis_angle
+from drivers.schema import FORBID, Finite, limits
+from sim.rig.transforms import quat_wxyz_from_axis_angle
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class Pose:
     """Where the mechanism stands on the table (base frame; the table top is z = 0)."""
 
-    x_m: float = field(default=0.5, metadata=limits(0.25, 0.85, "m", "forward from the robot base"))
-    y_m: float = field(default=0.0, metadata=limits(-0.45, 0.45, "m", "to the robot's left"))
-    z_m: float = field(
-        default=0.0, metadata=limits(0.0, 0.4, "m", "height of the mounting surface")
-    )
-    yaw_deg: float = field(
-        default=0.0, metadata=limits(-90.0, 90.0, "deg", "rotation about the vertical")
-    )
+    x_m: Annotated[Finite, limits(0.25, 0.85, "m", "forward from the robot base")] = 0.5
+    y_m: Annotated[Finite, limits(-0.45, 0.45, "m", "to the robot's left")] = 0.0
+    z_m: Annotated[Finite, limits(0.0, 0.4, "m", "height of the mounting surface")] = 0.0
+    yaw_deg: Annotated[Finite, limits(-90.0, 90.0, "deg", "rotation about the vertical")] = 0.0
 
     def transform(self) -> NDArray[np.float64]:
         """The mounting frame (4, 4) in the base frame."""
@@ -41,20 +39,35 @@ class Pose:
         out[:3, 3] = (self.x_m, self.y_m, self.z_m)
         return out
 
-    def quat(self) -> NDArray[np.float64]:
-        return quat_axis_angle((0.0, 0.0, 1.0), np.deg2rad(self.yaw_deg))
+    def quat_wxyz(self) -> NDArray[np.float64]:
+        """The mounting frame's rotation as MuJoCo's quaternion (w, x, y, z)."""
+        return quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), np.deg2rad(self.yaw_deg))
 
 
-Rgba = tuple[float, float, float, float]
+@with_config(FORBID)
+@dataclass(frozen=True)
+class Grasp:
+    """Where the hand holds the grasped part, from its nominal grasp: moved along the part's
+    axis (a knob's, a bar's, a lever's) and turned about it. A trial's grasp varies by a
+    few millimetres and degrees, as a person's or a grasp planner's does; the scene puts the
+    hand there (``sim.mechanisms.grasp.place_grasp_site``), and nothing tells the policy."""
+
+    along_m: Annotated[Finite, limits(-0.01, 0.01, "m", "along the held part's axis")] = 0.0
+    about_deg: Annotated[Finite, limits(-20.0, 20.0, "deg", "turned about that axis")] = 0.0
 
 
+_Channel = Annotated[Finite, limits(0.0, 1.0)]
+Rgba = tuple[_Channel, _Channel, _Channel, _Channel]
+
+
+@with_config(FORBID)
 @dataclass(frozen=True)
 class Appearance:
     """Colours (RGBA, 0–1) of the fixed parts, the moving parts and the grasped knob."""
 
-    body_rgba: Rgba = field(default=(0.55, 0.57, 0.6, 1.0), metadata=limits(0.0, 1.0))
-    moving_rgba: Rgba = field(default=(0.78, 0.78, 0.8, 1.0), metadata=limits(0.0, 1.0))
-    knob_rgba: Rgba = field(default=(0.1, 0.1, 0.12, 1.0), metadata=limits(0.0, 1.0))
+    body_rgba: Rgba = (0.55, 0.57, 0.6, 1.0)
+    moving_rgba: Rgba = (0.78, 0.78, 0.8, 1.0)
+    knob_rgba: Rgba = (0.1, 0.1, 0.12, 1.0)
 
 
 @dataclass(frozen=True)
@@ -111,6 +124,12 @@ class Mechanism(ABC):
     def grasp_site(self) -> str:
         """Short name of the site that is the end-effector frame at the grasp."""
         return "grasp"
+
+    @property
+    @abstractmethod
+    def grasp_geom(self) -> str:
+        """Short name of the capsule the fingers close on; its axis is the held part's axis
+        (``Grasp`` moves the hand along it and turns the hand about it)."""
 
     @property
     @abstractmethod

@@ -12,16 +12,19 @@ Joints (short names): ``drawer/slide``, ``handle_drawer/slide``, ``handle_drawer
 
 from __future__ import annotations
 
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar, Literal
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, with_config
 
-from sim.mechanisms.base import Appearance, Mechanism, PathSegment, Pose
-from sim.mechanisms.drawer_handle import TOWARD_ROBOT, add_plinth, lever_drawer_path
+from drivers.schema import FORBID, Finite, limits
+from sim.mechanisms.base import Appearance, Grasp, Mechanism, PathSegment, Pose
+from sim.mechanisms.drawer_handle import TOWARD_ROBOT_WXYZ, add_plinth, lever_drawer_path
 from sim.mechanisms.drawer_parts import (
     RAIL_WIDTH_M,
     BarHandleParams,
@@ -34,19 +37,20 @@ from sim.mechanisms.drawer_parts import (
     add_lever,
     add_opening,
 )
-from sim.mechanisms.params import limits
 
-COMPARTMENTS = ("drawer", "handle_drawer", "door")
+Compartment = Literal["drawer", "handle_drawer", "door"]
+COMPARTMENTS: tuple[Compartment, ...] = typing.get_args(Compartment)
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class CabinetParams:
     """The cabinet's compartments, bottom to top, and which one a scene opens."""
 
-    target: str = field(
-        default="handle_drawer", metadata=limits(doc="drawer | handle_drawer | door")
+    target: Annotated[Compartment, Field(description="the compartment a scene opens")] = (
+        "handle_drawer"
     )
-    plinth_m: float = field(default=0.1, metadata=limits(0.0, 0.3, "m", "mount to the lowest rail"))
+    plinth_m: Annotated[Finite, limits(0.0, 0.3, "m", "mount to the lowest rail")] = 0.1
     drawer: DrawerParams = field(default_factory=DrawerParams)
     drawer_handle: BarHandleParams = field(default_factory=BarHandleParams)
     handle_drawer: DrawerParams = field(default_factory=DrawerParams)
@@ -54,11 +58,8 @@ class CabinetParams:
     door: DoorParams = field(default_factory=DoorParams)
     door_handle: BarHandleParams = field(default_factory=BarHandleParams)
     pose: Pose = field(default_factory=Pose)
+    grasp: Grasp = field(default_factory=Grasp)  # on the target compartment's handle
     appearance: Appearance = field(default_factory=Appearance)
-
-    def check(self) -> None:
-        if self.target not in COMPARTMENTS:
-            raise ValueError(f"target: {self.target!r} is not one of {', '.join(COMPARTMENTS)}")
 
     def centres_m(self) -> dict[str, float]:
         """Height of each opening's centre above the mount [m]."""
@@ -67,7 +68,8 @@ class CabinetParams:
             "handle_drawer": self.handle_drawer.height_m,
             "door": self.door.height_m,
         }
-        out, z = {}, self.plinth_m + RAIL_WIDTH_M
+        out: dict[str, float] = {}
+        z = self.plinth_m + RAIL_WIDTH_M
         for name in COMPARTMENTS:
             out[name] = z + heights[name] / 2
             z += heights[name] + RAIL_WIDTH_M
@@ -99,6 +101,10 @@ class Cabinet(Mechanism):
     @property
     def grasp_site(self) -> str:
         return f"{self.target}/grasp"
+
+    @property
+    def grasp_geom(self) -> str:
+        return f"{self.target}/" + ("lever_grip" if self.target == "handle_drawer" else "handle")
 
     @property
     def knob_width_m(self) -> float:
@@ -157,10 +163,12 @@ class Cabinet(Mechanism):
         p = self.params
         rgba = p.appearance
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat()
+            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
         )
         centres = p.centres_m()
-        frames = {name: {"pos": [0.0, 0.0, z], "quat": TOWARD_ROBOT} for name, z in centres.items()}
+        frames = {
+            name: {"pos": [0.0, 0.0, z], "quat": TOWARD_ROBOT_WXYZ} for name, z in centres.items()
+        }
         tops = {}
         for name, size in (
             ("drawer", p.drawer),

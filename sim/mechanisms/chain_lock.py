@@ -14,16 +14,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import mujoco
 import numpy as np
+from pydantic import with_config
 
-from sim.mechanisms.base import Appearance, Mechanism, PathSegment, Pose
+from drivers.schema import FORBID, Finite, limits
+from drivers.spec_error import SpecError
+from sim.mechanisms.base import Appearance, Grasp, Mechanism, PathSegment, Pose
 from sim.mechanisms.contact import BIT_HAND, KNOB_CONTACT, STOP_LIMIT, add_wall_pair
-from sim.mechanisms.geometry import FRONT_GRASP_PITCH_RAD, grasp_quat
-from sim.mechanisms.params import limits
-from sim.rig.transforms import quat_from_matrix
+from sim.mechanisms.geometry import FRONT_GRASP_PITCH_RAD, grasp_quat_wxyz
+from sim.rig.transforms import quat_wxyz_from_matrix
 
 #: Slit frame in the mount frame (x forward, y left): x along +y, y down, z toward the robot.
 _SLIT_AXES = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -31,35 +33,33 @@ _SLIT_AXES = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 _HEAD_GAP_M = 0.001
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class ChainLockParams:
     """A chain lock's spec (lengths in m)."""
 
-    height_m: float = field(default=0.28, metadata=limits(0.12, 0.5, "m", "slit above the mount"))
-    slit_length_m: float = field(
-        default=0.07, metadata=limits(0.03, 0.15, "m", "knob travel to the hole")
+    height_m: Annotated[Finite, limits(0.12, 0.5, "m", "slit above the mount")] = 0.28
+    slit_length_m: Annotated[Finite, limits(0.03, 0.15, "m", "knob travel to the hole")] = 0.07
+    slit_width_m: Annotated[Finite, limits(0.004, 0.02, "m")] = 0.008
+    plate_thickness_m: Annotated[Finite, limits(0.0015, 0.01, "m")] = 0.003
+    head_diameter_m: Annotated[Finite, limits(0.003, 0.015, "m", "T-head bar behind the plate")] = (
+        0.006
     )
-    slit_width_m: float = field(default=0.008, metadata=limits(0.004, 0.02, "m"))
-    plate_thickness_m: float = field(default=0.003, metadata=limits(0.0015, 0.01, "m"))
-    head_diameter_m: float = field(
-        default=0.006, metadata=limits(0.003, 0.015, "m", "T-head bar behind the plate")
-    )
-    head_span_m: float = field(
-        default=0.02, metadata=limits(0.008, 0.05, "m", "T-head bar length, across the slit")
-    )
-    knob_diameter_m: float = field(default=0.02, metadata=limits(0.01, 0.05, "m"))
-    knob_standoff_m: float = field(
-        default=0.035, metadata=limits(0.025, 0.08, "m", "grasp point in front of the plate")
-    )
-    pull_travel_m: float = field(
-        default=0.08, metadata=limits(0.03, 0.2, "m", "slack of the chain")
-    )
-    friction: float = field(default=0.3, metadata=limits(0.0, 1.5, "", "head on rails"))
-    knob_mass_kg: float = field(default=0.08, metadata=limits(0.01, 1.0, "kg"))
-    slide_friction_n: float = field(default=0.5, metadata=limits(0.0, 20.0, "N"))
-    slide_damping_n_s_per_m: float = field(default=2.0, metadata=limits(0.0, 100.0, "N s/m"))
-    pull_damping_n_s_per_m: float = field(default=2.0, metadata=limits(0.0, 100.0, "N s/m"))
+    head_span_m: Annotated[
+        Finite, limits(0.008, 0.05, "m", "T-head bar length, across the slit")
+    ] = 0.02
+    knob_diameter_m: Annotated[Finite, limits(0.01, 0.05, "m")] = 0.02
+    knob_standoff_m: Annotated[
+        Finite, limits(0.025, 0.08, "m", "grasp point in front of the plate")
+    ] = 0.035
+    pull_travel_m: Annotated[Finite, limits(0.03, 0.2, "m", "slack of the chain")] = 0.08
+    friction: Annotated[Finite, limits(0.0, 1.5, "", "head on rails")] = 0.3
+    knob_mass_kg: Annotated[Finite, limits(0.01, 1.0, "kg")] = 0.08
+    slide_friction_n: Annotated[Finite, limits(0.0, 20.0, "N")] = 0.5
+    slide_damping_n_s_per_m: Annotated[Finite, limits(0.0, 100.0, "N s/m")] = 2.0
+    pull_damping_n_s_per_m: Annotated[Finite, limits(0.0, 100.0, "N s/m")] = 2.0
     pose: Pose = field(default_factory=Pose)
+    grasp: Grasp = field(default_factory=Grasp)
     appearance: Appearance = field(default_factory=Appearance)
 
     @property
@@ -71,19 +71,21 @@ class ChainLockParams:
         """Pull at which the head has left the plate's front face [m]."""
         return self.plate_thickness_m + _HEAD_GAP_M + self.head_diameter_m + 0.003
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         if self.head_span_m < self.slit_width_m + 0.004:
-            raise ValueError(
-                f"head_span_m: {self.head_span_m:g} does not reach 2 mm behind each rail of the "
-                f"{self.slit_width_m:g} m slit; the knob would pull straight out"
+            raise SpecError(
+                "head_span_m",
+                f"{self.head_span_m:g} does not reach 2 mm behind each rail of the "
+                f"{self.slit_width_m:g} m slit; the knob would pull straight out",
             )
         if self.pull_travel_m < self.out_distance_m + 0.02:
-            raise ValueError(
-                f"pull_travel_m: {self.pull_travel_m:g} is too short to pull the head out "
-                f"(needs {self.out_distance_m + 0.02:g})"
+            raise SpecError(
+                "pull_travel_m",
+                f"{self.pull_travel_m:g} is too short to pull the head out "
+                f"(needs {self.out_distance_m + 0.02:g})",
             )
         if self.slit_length_m < self.head_diameter_m + 0.02:
-            raise ValueError(f"slit_length_m: {self.slit_length_m:g} is shorter than 20 mm + head")
+            raise SpecError("slit_length_m", f"{self.slit_length_m:g} is shorter than 20 mm + head")
 
 
 class ChainLock(Mechanism):
@@ -101,6 +103,10 @@ class ChainLock(Mechanism):
 
     @property
     def grasp_body(self) -> str:
+        return "knob"
+
+    @property
+    def grasp_geom(self) -> str:
         return "knob"
 
     @property
@@ -128,9 +134,9 @@ class ChainLock(Mechanism):
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat()
+            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
         )
-        frame = {"pos": [0.0, 0.0, p.height_m], "quat": quat_from_matrix(_SLIT_AXES)}
+        frame = {"pos": [0.0, 0.0, p.height_m], "quat": quat_wxyz_from_matrix(_SLIT_AXES)}
         plate = mount.add_body(name=self.full("plate"), **frame)
         rails = self._add_plate(plate, mount)
         knob = mount.add_body(name=self.full("knob"), **frame)
@@ -247,7 +253,7 @@ class ChainLock(Mechanism):
         knob.add_site(
             name=self.full("grasp"),
             pos=[0.0, 0.0, p.knob_standoff_m],
-            quat=grasp_quat(
+            quat=grasp_quat_wxyz(
                 np.array([0.0, np.sin(pitch), -np.cos(pitch)]), np.array([-1.0, 0.0, 0.0])
             ),
             size=[0.004, 0, 0],

@@ -13,12 +13,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import mujoco
 import numpy as np
+from pydantic import with_config
 
-from sim.mechanisms.base import Appearance, Mechanism, PathSegment, Pose
+from drivers.schema import FORBID, Finite, limits
+from drivers.spec_error import SpecError
+from sim.mechanisms.base import Appearance, Grasp, Mechanism, PathSegment, Pose
 from sim.mechanisms.drawer_parts import (
     RAIL_WIDTH_M,
     DrawerParams,
@@ -27,34 +30,34 @@ from sim.mechanisms.drawer_parts import (
     add_lever,
     add_opening,
 )
-from sim.mechanisms.params import limits
-from sim.rig.transforms import quat_axis_angle
+from sim.rig.transforms import quat_wxyz_from_axis_angle
 
-#: The compartment frame looks back at the robot: x (pull) is the mount's -x.
-TOWARD_ROBOT = quat_axis_angle((0.0, 0.0, 1.0), np.pi)
+#: The compartment frame looks back at the robot: x (pull) is the mount's -x (MuJoCo's
+#: quaternion, w first).
+TOWARD_ROBOT_WXYZ = quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), np.pi)
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class DrawerHandleParams:
     """A drawer with a lever handle. ``plinth_m`` raises the carcass off its mount."""
 
-    plinth_m: float = field(
-        default=0.12, metadata=limits(0.0, 0.4, "m", "mount to the carcass's lower rail")
-    )
+    plinth_m: Annotated[Finite, limits(0.0, 0.4, "m", "mount to the carcass's lower rail")] = 0.12
     drawer: DrawerParams = field(default_factory=DrawerParams)
     lever: LeverParams = field(default_factory=LeverParams)
     pose: Pose = field(default_factory=Pose)
+    grasp: Grasp = field(default_factory=Grasp)
     appearance: Appearance = field(default_factory=Appearance)
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         reach = self.lever.hub_offset_m + self.lever.lever_length_m
         if abs(self.lever.hub_offset_m) > self.drawer.width_m / 2 - 0.02:
-            raise ValueError(
-                f"lever.hub_offset_m: {self.lever.hub_offset_m:g} puts the hub off the "
-                f"{self.drawer.width_m:g} m panel"
+            raise SpecError(
+                "lever.hub_offset_m",
+                f"{self.lever.hub_offset_m:g} puts the hub off the {self.drawer.width_m:g} m panel",
             )
         if abs(reach) > self.drawer.width_m / 2 + 0.1:
-            raise ValueError(f"lever.lever_length_m: the lever reaches {reach:g} m off centre")
+            raise SpecError("lever.lever_length_m", f"the lever reaches {reach:g} m off centre")
 
 
 class DrawerHandle(Mechanism):
@@ -77,6 +80,10 @@ class DrawerHandle(Mechanism):
         return "lever"
 
     @property
+    def grasp_geom(self) -> str:
+        return "lever_grip"
+
+    @property
     def knob_width_m(self) -> float:
         return self.params.lever.lever_diameter_m
 
@@ -89,10 +96,10 @@ class DrawerHandle(Mechanism):
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat()
+            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
         )
         center_z = p.plinth_m + RAIL_WIDTH_M + p.drawer.height_m / 2
-        frame = {"pos": [0.0, 0.0, center_z], "quat": TOWARD_ROBOT}
+        frame = {"pos": [0.0, 0.0, center_z], "quat": TOWARD_ROBOT_WXYZ}
         carcass = mount.add_body(name=self.full("carcass"), **frame)
         rgba = p.appearance
         top = add_opening(

@@ -9,16 +9,19 @@ bar: the hand's long side then runs clear of the cabinet's face.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Annotated
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import with_config
 
+from drivers.schema import FORBID, Finite, limits
+from drivers.spec_error import SpecError
 from sim.mechanisms.base import Rgba
 from sim.mechanisms.contact import BIT_HAND, KNOB_CONTACT, STOP_LIMIT, add_wall_pair
-from sim.mechanisms.geometry import front_approach, grasp_quat
-from sim.mechanisms.params import limits
+from sim.mechanisms.geometry import front_approach, grasp_quat_wxyz
 
 #: Face-frame rail width and depth around an opening, and the drawer panel's overlap [m].
 RAIL_WIDTH_M = 0.03
@@ -26,81 +29,73 @@ RAIL_DEPTH_M = 0.018
 OVERLAY_M = 0.012
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class DrawerParams:
     """A drawer on runners: its opening, travel and resistance."""
 
-    width_m: float = field(default=0.3, metadata=limits(0.12, 0.6, "m", "opening width"))
-    height_m: float = field(default=0.12, metadata=limits(0.06, 0.3, "m", "opening height"))
-    depth_m: float = field(default=0.28, metadata=limits(0.1, 0.5, "m"))
-    travel_m: float = field(default=0.2, metadata=limits(0.05, 0.4, "m", "runner length"))
-    open_distance_m: float = field(
-        default=0.08, metadata=limits(0.02, 0.3, "m", "pulled this far counts as open")
+    width_m: Annotated[Finite, limits(0.12, 0.6, "m", "opening width")] = 0.3
+    height_m: Annotated[Finite, limits(0.06, 0.3, "m", "opening height")] = 0.12
+    depth_m: Annotated[Finite, limits(0.1, 0.5, "m")] = 0.28
+    travel_m: Annotated[Finite, limits(0.05, 0.4, "m", "runner length")] = 0.2
+    open_distance_m: Annotated[Finite, limits(0.02, 0.3, "m", "pulled this far counts as open")] = (
+        0.08
     )
-    panel_thickness_m: float = field(default=0.018, metadata=limits(0.008, 0.04, "m"))
-    mass_kg: float = field(default=1.5, metadata=limits(0.2, 10.0, "kg"))
-    slide_damping_n_s_per_m: float = field(default=8.0, metadata=limits(0.0, 200.0, "N s/m"))
-    slide_friction_n: float = field(
-        default=3.0, metadata=limits(0.0, 30.0, "N", "runner friction (frictionloss)")
-    )
+    panel_thickness_m: Annotated[Finite, limits(0.008, 0.04, "m")] = 0.018
+    mass_kg: Annotated[Finite, limits(0.2, 10.0, "kg")] = 1.5
+    slide_damping_n_s_per_m: Annotated[Finite, limits(0.0, 200.0, "N s/m")] = 8.0
+    slide_friction_n: Annotated[
+        Finite, limits(0.0, 30.0, "N", "runner friction (frictionloss)")
+    ] = 3.0
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         if self.open_distance_m > self.travel_m - 0.01:
-            raise ValueError(
-                f"open_distance_m: {self.open_distance_m:g} is beyond the runners' travel "
-                f"({self.travel_m:g} less 10 mm)"
+            raise SpecError(
+                "open_distance_m",
+                f"{self.open_distance_m:g} is beyond the runners' travel "
+                f"({self.travel_m:g} less 10 mm)",
             )
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class BarHandleParams:
     """A fixed bar on two posts."""
 
-    length_m: float = field(default=0.12, metadata=limits(0.06, 0.3, "m"))
-    diameter_m: float = field(default=0.014, metadata=limits(0.008, 0.04, "m"))
-    standoff_m: float = field(
-        default=0.045, metadata=limits(0.035, 0.08, "m", "bar axis in front of the panel")
+    length_m: Annotated[Finite, limits(0.06, 0.3, "m")] = 0.12
+    diameter_m: Annotated[Finite, limits(0.008, 0.04, "m")] = 0.014
+    standoff_m: Annotated[Finite, limits(0.035, 0.08, "m", "bar axis in front of the panel")] = (
+        0.045
     )
-    offset_m: float = field(
-        default=0.0, metadata=limits(-0.2, 0.2, "m", "across the panel from its centre")
-    )
+    offset_m: Annotated[Finite, limits(-0.2, 0.2, "m", "across the panel from its centre")] = 0.0
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class LeverParams:
     """A door-handle lever on a drawer: it must turn down past ``unlatch_angle_deg`` before
     its latch tongue clears the carcass's top rail and the drawer slides."""
 
-    lever_length_m: float = field(
-        default=0.09, metadata=limits(0.05, 0.15, "m", "hub axis to grasp point")
+    lever_length_m: Annotated[Finite, limits(0.05, 0.15, "m", "hub axis to grasp point")] = 0.09
+    lever_diameter_m: Annotated[Finite, limits(0.01, 0.04, "m")] = 0.018
+    standoff_m: Annotated[Finite, limits(0.035, 0.08, "m", "lever axis in front of the panel")] = (
+        0.045
     )
-    lever_diameter_m: float = field(default=0.018, metadata=limits(0.01, 0.04, "m"))
-    standoff_m: float = field(
-        default=0.045, metadata=limits(0.035, 0.08, "m", "lever axis in front of the panel")
-    )
-    hub_offset_m: float = field(
-        default=-0.05, metadata=limits(-0.2, 0.2, "m", "hub across the panel from its centre")
-    )
-    unlatch_angle_deg: float = field(default=30.0, metadata=limits(10.0, 70.0, "deg"))
-    max_angle_deg: float = field(
-        default=60.0, metadata=limits(20.0, 90.0, "deg", "the handle's own stop")
-    )
-    tongue_length_m: float = field(
-        default=0.05, metadata=limits(0.02, 0.1, "m", "hub axis to tongue tip")
-    )
-    tongue_diameter_m: float = field(default=0.008, metadata=limits(0.004, 0.02, "m"))
-    latch_gap_m: float = field(
-        default=0.001, metadata=limits(0.0003, 0.005, "m", "tongue to rail when closed")
-    )
-    friction: float = field(default=0.4, metadata=limits(0.0, 1.5, "", "tongue on rail"))
-    return_spring_nm_per_rad: float = field(default=0.8, metadata=limits(0.0, 10.0, "Nm/rad"))
-    spring_preload_deg: float = field(
-        default=12.0, metadata=limits(0.0, 45.0, "deg", "holds the lever up at rest")
-    )
-    damping_nm_s_per_rad: float = field(default=0.02, metadata=limits(0.0, 2.0, "Nm s/rad"))
-    friction_nm: float = field(
-        default=0.02, metadata=limits(0.0, 2.0, "Nm", "hub friction (frictionloss)")
-    )
+    hub_offset_m: Annotated[
+        Finite, limits(-0.2, 0.2, "m", "hub across the panel from its centre")
+    ] = -0.05
+    unlatch_angle_deg: Annotated[Finite, limits(10.0, 70.0, "deg")] = 30.0
+    max_angle_deg: Annotated[Finite, limits(20.0, 90.0, "deg", "the handle's own stop")] = 60.0
+    tongue_length_m: Annotated[Finite, limits(0.02, 0.1, "m", "hub axis to tongue tip")] = 0.05
+    tongue_diameter_m: Annotated[Finite, limits(0.004, 0.02, "m")] = 0.008
+    latch_gap_m: Annotated[Finite, limits(0.0003, 0.005, "m", "tongue to rail when closed")] = 0.001
+    friction: Annotated[Finite, limits(0.0, 1.5, "", "tongue on rail")] = 0.4
+    return_spring_nm_per_rad: Annotated[Finite, limits(0.0, 10.0, "Nm/rad")] = 0.8
+    spring_preload_deg: Annotated[
+        Finite, limits(0.0, 45.0, "deg", "holds the lever up at rest")
+    ] = 12.0
+    damping_nm_s_per_rad: Annotated[Finite, limits(0.0, 2.0, "Nm s/rad")] = 0.02
+    friction_nm: Annotated[Finite, limits(0.0, 2.0, "Nm", "hub friction (frictionloss)")] = 0.02
 
     @property
     def unlatch_rad(self) -> float:
@@ -112,40 +107,41 @@ class LeverParams:
         rho = self.tongue_diameter_m / 2
         return (self.tongue_length_m - rho) * (1.0 - float(np.cos(self.unlatch_rad)))
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         if self.max_angle_deg < self.unlatch_angle_deg + 8.0:
-            raise ValueError(
-                f"max_angle_deg: {self.max_angle_deg:g} stops the handle before it unlatches "
-                f"(unlatch_angle_deg {self.unlatch_angle_deg:g} + 8°)"
+            raise SpecError(
+                "max_angle_deg",
+                f"{self.max_angle_deg:g} stops the handle before it unlatches "
+                f"(unlatch_angle_deg {self.unlatch_angle_deg:g} + 8°)",
             )
         if self.tongue_overlap_m < 0.003:
-            raise ValueError(
-                f"tongue_length_m: {self.tongue_length_m:g} reaches only "
+            raise SpecError(
+                "tongue_length_m",
+                f"{self.tongue_length_m:g} reaches only "
                 f"{1e3 * self.tongue_overlap_m:.1f} mm behind the rail at rest; it needs 3 mm "
-                "(longer tongue or larger unlatch_angle_deg)"
+                "(longer tongue or larger unlatch_angle_deg)",
             )
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class DoorParams:
     """A hinged door over an opening, its hinge on the robot's right."""
 
-    width_m: float = field(default=0.3, metadata=limits(0.12, 0.6, "m"))
-    height_m: float = field(default=0.14, metadata=limits(0.06, 0.4, "m"))
-    open_angle_deg: float = field(
-        default=35.0, metadata=limits(10.0, 80.0, "deg", "swung this far counts as open")
-    )
-    max_angle_deg: float = field(default=100.0, metadata=limits(30.0, 120.0, "deg"))
-    mass_kg: float = field(default=1.2, metadata=limits(0.2, 10.0, "kg"))
-    damping_nm_s_per_rad: float = field(default=0.3, metadata=limits(0.0, 20.0, "Nm s/rad"))
-    friction_nm: float = field(
-        default=0.3, metadata=limits(0.0, 10.0, "Nm", "hinge friction (frictionloss)")
-    )
+    width_m: Annotated[Finite, limits(0.12, 0.6, "m")] = 0.3
+    height_m: Annotated[Finite, limits(0.06, 0.4, "m")] = 0.14
+    open_angle_deg: Annotated[
+        Finite, limits(10.0, 80.0, "deg", "swung this far counts as open")
+    ] = 35.0
+    max_angle_deg: Annotated[Finite, limits(30.0, 120.0, "deg")] = 100.0
+    mass_kg: Annotated[Finite, limits(0.2, 10.0, "kg")] = 1.2
+    damping_nm_s_per_rad: Annotated[Finite, limits(0.0, 20.0, "Nm s/rad")] = 0.3
+    friction_nm: Annotated[Finite, limits(0.0, 10.0, "Nm", "hinge friction (frictionloss)")] = 0.3
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         if self.max_angle_deg < self.open_angle_deg + 10.0:
-            raise ValueError(
-                f"max_angle_deg: {self.max_angle_deg:g} must exceed open_angle_deg + 10°"
+            raise SpecError(
+                "max_angle_deg", f"{self.max_angle_deg:g} must exceed open_angle_deg + 10°"
             )
 
 
@@ -237,14 +233,15 @@ def add_drawer(
     return drawer
 
 
-def front_grasp_quat(bar_axis: tuple[float, float, float]) -> NDArray[np.float64]:
-    """End-effector frame at a bar on a front (compartment frame), grasped from above-front:
+def front_grasp_quat_wxyz(bar_axis: tuple[float, float, float]) -> NDArray[np.float64]:
+    """MuJoCo's quaternion (w, x, y, z) of the end-effector frame at a bar on a front
+    (compartment frame), grasped from above-front:
     the fingers close across the bar, in the plane of the approach for a level bar."""
     approach = front_approach()
     axis = np.asarray(bar_axis, dtype=np.float64)
     if abs(axis[2]) > 0.5:  # upright bar: close the fingers across it, level
-        return grasp_quat(approach, np.array([0.0, 1.0, 0.0]))
-    return grasp_quat(approach, np.cross(axis, approach))
+        return grasp_quat_wxyz(approach, np.array([0.0, 1.0, 0.0]))
+    return grasp_quat_wxyz(approach, np.cross(axis, approach))
 
 
 def add_bar_handle(
@@ -284,7 +281,7 @@ def add_bar_handle(
             group=1,
         )
     body.add_site(
-        name=f"{prefix}grasp", pos=list(mid), quat=front_grasp_quat(axis), size=[0.004, 0, 0]
+        name=f"{prefix}grasp", pos=list(mid), quat=front_grasp_quat_wxyz(axis), size=[0.004, 0, 0]
     )
 
 
@@ -368,7 +365,7 @@ def add_lever(
     handle.add_site(
         name=f"{prefix}grasp",
         pos=[x_lever, p.lever_length_m, 0.0],
-        quat=front_grasp_quat((0.0, 1.0, 0.0)),
+        quat=front_grasp_quat_wxyz((0.0, 1.0, 0.0)),
         size=[0.004, 0, 0],
     )
 

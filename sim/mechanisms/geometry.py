@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.rig.transforms import quat_from_matrix
+from sim.rig.transforms import quat_wxyz_from_matrix
 
 
 def radial(angle_rad: float) -> NDArray[np.float64]:
@@ -54,16 +54,18 @@ def add_turned_box(
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=half,
         pos=center,
-        quat=quat_from_matrix(axes),
+        quat=quat_wxyz_from_matrix(axes),
         **geom,
     )
 
 
-def frame_quat(x_axis: NDArray[np.float64], y_axis: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Quaternion (4,) of the right-handed frame with these x and y axes."""
+def frame_quat_wxyz(
+    x_axis: NDArray[np.float64], y_axis: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """MuJoCo's quaternion (w, x, y, z) of the right-handed frame with these x and y axes."""
     x = np.asarray(x_axis, dtype=np.float64)
     y = np.asarray(y_axis, dtype=np.float64)
-    return quat_from_matrix(np.column_stack([x, y, np.cross(x, y)]))
+    return quat_wxyz_from_matrix(np.column_stack([x, y, np.cross(x, y)]))
 
 
 #: Handles on fronts are grasped from above at this pitch below the horizontal: a level
@@ -71,15 +73,17 @@ def frame_quat(x_axis: NDArray[np.float64], y_axis: NDArray[np.float64]) -> NDAr
 FRONT_GRASP_PITCH_RAD = float(np.deg2rad(45.0))
 
 
-def grasp_quat(approach: NDArray[np.float64], pinch: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Quaternion (4,) of an end-effector frame: z along ``approach``, the fingers closing
-    along y = ``pinch`` (made orthogonal to the approach)."""
+def grasp_quat_wxyz(
+    approach: NDArray[np.float64], pinch: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """MuJoCo's quaternion (w, x, y, z) of an end-effector frame: z along ``approach``, the
+    fingers closing along y = ``pinch`` (made orthogonal to the approach)."""
     z = np.asarray(approach, dtype=np.float64)
     z = z / np.linalg.norm(z)
     y = np.asarray(pinch, dtype=np.float64)
     y = y - z * (y @ z)
     y /= np.linalg.norm(y)
-    return frame_quat(np.cross(y, z), y)
+    return frame_quat_wxyz(np.cross(y, z), y)
 
 
 def front_approach(pitch_rad: float = FRONT_GRASP_PITCH_RAD) -> NDArray[np.float64]:

@@ -13,8 +13,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sim.mechanisms.base import Mechanism
+from sim.mechanisms.base import Grasp, Mechanism
 from sim.rig.names import RigNames
+from sim.rig.transforms import quat_wxyz_from_axis_angle
 
 GRASP_EQUALITY = "grasp"
 #: Weld time constant: stiff enough that the knob sits within ~0.1 mm of the hand under
@@ -40,6 +41,36 @@ def add_grasp_weld(spec: mujoco.MjSpec, mechanism: Mechanism) -> None:
         solimp=list(GRASP_SOLIMP),
         data=[0.0] * 12,
     )
+
+
+def place_grasp_site(spec: mujoco.MjSpec, mechanism: Mechanism, grasp: Grasp) -> None:
+    """Move the mechanism's grasp site (the end-effector frame at the grasp) by ``grasp``:
+    along the held capsule's axis (positive toward the capsule's end nearer the nominal
+    grasp: outward on a knob or a lever) and turned about that axis, which runs through the
+    site (right-handed about that direction). The hand starts there, so the grasp on the
+    part itself differs (a longer or shorter lever on a knob, the hand tilted about it); the
+    part is a capsule, so the pads still close on it. Raises ValueError if the site is not
+    on the capsule's body."""
+    if grasp.along_m == 0.0 and grasp.about_deg == 0.0:
+        return
+    model = spec.compile()
+    site = model.site(mechanism.full(mechanism.grasp_site))
+    geom = model.geom(mechanism.full(mechanism.grasp_geom))
+    if int(site.bodyid[0]) != int(geom.bodyid[0]):
+        raise ValueError(f"{mechanism.name}: the grasp site is not on the body of the held part")
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, geom.quat)
+    axis = rot.reshape(3, 3)[:, 2]  # a capsule's axis is its z (body frame)
+    if float(axis @ (site.pos - geom.pos)) < 0.0:
+        axis = -axis  # positive along: toward the capsule's end nearer the grasp (outward)
+    turn_wxyz = quat_wxyz_from_axis_angle(
+        (float(axis[0]), float(axis[1]), float(axis[2])), float(np.deg2rad(grasp.about_deg))
+    )
+    quat_wxyz = np.zeros(4)
+    mujoco.mju_mulQuat(quat_wxyz, turn_wxyz, site.quat)  # turned about the axis (body frame)
+    target = spec.site(mechanism.full(mechanism.grasp_site))
+    target.pos = site.pos + grasp.along_m * axis
+    target.quat = quat_wxyz
 
 
 def _pad_inner_offset(model: mujoco.MjModel, finger: int) -> float:
@@ -100,12 +131,13 @@ class GraspSetup:
         hand = model.body(RigNames.HAND).id
         rot_hand = data.xmat[hand].reshape(3, 3)
         relpos = rot_hand.T @ (data.xpos[knob] - data.xpos[hand])
-        hand_inv = np.zeros(4)
-        mujoco.mju_negQuat(hand_inv, data.xquat[hand])
-        relquat = np.zeros(4)
-        mujoco.mju_mulQuat(relquat, hand_inv, data.xquat[knob])
+        # MuJoCo's quaternions (w, x, y, z) in and out, by MuJoCo's own functions.
+        hand_inv_wxyz = np.zeros(4)
+        mujoco.mju_negQuat(hand_inv_wxyz, data.xquat[hand])
+        relquat_wxyz = np.zeros(4)
+        mujoco.mju_mulQuat(relquat_wxyz, hand_inv_wxyz, data.xquat[knob])
         model.eq_data[eq, :3] = 0.0  # anchor at the knob body's origin
         model.eq_data[eq, 3:6] = relpos
-        model.eq_data[eq, 6:10] = relquat
+        model.eq_data[eq, 6:10] = relquat_wxyz
         model.eq_data[eq, 10] = 1.0  # torquescale
         data.eq_active[eq] = True

@@ -28,16 +28,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import mujoco
 import numpy as np
+from pydantic import with_config
 
-from sim.mechanisms.base import Appearance, Mechanism, PathSegment, Pose
+from drivers.schema import FORBID, Finite, limits
+from drivers.spec_error import SpecError
+from sim.mechanisms.base import Appearance, Grasp, Mechanism, PathSegment, Pose
 from sim.mechanisms.contact import BIT_HAND, KNOB_CONTACT, STOP_LIMIT, add_wall_pair
-from sim.mechanisms.geometry import add_turned_box, frame_quat
-from sim.mechanisms.params import limits
-from sim.rig.transforms import quat_axis_angle
+from sim.mechanisms.geometry import add_turned_box, frame_quat_wxyz
+from sim.rig.transforms import quat_wxyz_from_axis_angle
 
 #: How far the housing's solid reaches past the pin tip and its thickness at the ends [m].
 _REACH_M = 0.004
@@ -47,57 +49,47 @@ _FINGER_ROOM_M = 0.024
 _MARGIN_M = 0.004
 
 
+@with_config(FORBID)
 @dataclass(frozen=True)
 class LatchLockParams:
     """A latch lock's spec. Lengths in m, angles in degrees (converted internally)."""
 
-    bolt_radius_m: float = field(default=0.008, metadata=limits(0.004, 0.02, "m"))
-    pin_diameter_m: float = field(default=0.006, metadata=limits(0.002, 0.015, "m"))
-    pin_length_m: float = field(
-        default=0.012, metadata=limits(0.004, 0.03, "m", "radial, beyond the bolt surface")
+    bolt_radius_m: Annotated[Finite, limits(0.004, 0.02, "m")] = 0.008
+    pin_diameter_m: Annotated[Finite, limits(0.002, 0.015, "m")] = 0.006
+    pin_length_m: Annotated[Finite, limits(0.004, 0.03, "m", "radial, beyond the bolt surface")] = (
+        0.012
     )
-    knob_radius_m: float = field(
-        default=0.065, metadata=limits(0.03, 0.12, "m", "bolt axis to grasp point")
+    knob_radius_m: Annotated[Finite, limits(0.03, 0.12, "m", "bolt axis to grasp point")] = 0.065
+    knob_diameter_m: Annotated[Finite, limits(0.008, 0.06, "m", "what the fingers hold")] = 0.016
+    axis_height_m: Annotated[Finite, limits(0.03, 0.15, "m", "bolt axis above the mount")] = 0.05
+    travel_to_stop_m: Annotated[
+        Finite, limits(0.01, 0.1, "m", "closed position to the end stop")
+    ] = 0.03
+    corridor_clearance_m: Annotated[
+        Finite, limits(0.0005, 0.01, "m", "play under the ceiling lip")
+    ] = 0.002
+    riser_clearance_m: Annotated[
+        Finite, limits(0.0005, 0.01, "m", "play of the pin in the riser")
+    ] = 0.002
+    slot_angle_deg: Annotated[Finite, limits(15.0, 70.0, "deg", "lift at which the slot opens")] = (
+        40.0
     )
-    knob_diameter_m: float = field(
-        default=0.016, metadata=limits(0.008, 0.06, "m", "what the fingers hold")
+    slot_width_m: Annotated[Finite, limits(0.0, 0.03, "m", "gap between the slot's faces")] = 0.009
+    slot_length_m: Annotated[Finite, limits(0.003, 0.05, "m")] = 0.012
+    lift_overshoot_deg: Annotated[Finite, limits(5.0, 40.0, "deg", "riser above the slot")] = 15.0
+    open_clearance_m: Annotated[Finite, limits(0.002, 0.03, "m", "pin play where it lowers")] = (
+        0.006
     )
-    axis_height_m: float = field(
-        default=0.05, metadata=limits(0.03, 0.15, "m", "bolt axis above the mount")
-    )
-    travel_to_stop_m: float = field(
-        default=0.03, metadata=limits(0.01, 0.1, "m", "closed position to the end stop")
-    )
-    corridor_clearance_m: float = field(
-        default=0.002, metadata=limits(0.0005, 0.01, "m", "play under the ceiling lip")
-    )
-    riser_clearance_m: float = field(
-        default=0.002, metadata=limits(0.0005, 0.01, "m", "play of the pin in the riser")
-    )
-    slot_angle_deg: float = field(
-        default=40.0, metadata=limits(15.0, 70.0, "deg", "lift at which the slot opens")
-    )
-    slot_width_m: float = field(
-        default=0.009, metadata=limits(0.0, 0.03, "m", "gap between the slot's faces")
-    )
-    slot_length_m: float = field(default=0.012, metadata=limits(0.003, 0.05, "m"))
-    lift_overshoot_deg: float = field(
-        default=15.0, metadata=limits(5.0, 40.0, "deg", "riser above the slot")
-    )
-    open_clearance_m: float = field(
-        default=0.006, metadata=limits(0.002, 0.03, "m", "pin play where it lowers")
-    )
-    friction: float = field(default=0.3, metadata=limits(0.0, 1.5, "", "pin on housing, sliding"))
-    bolt_mass_kg: float = field(
-        default=0.25, metadata=limits(0.02, 2.0, "kg", "bolt, pin and knob")
-    )
-    slide_damping_n_s_per_m: float = field(default=3.0, metadata=limits(0.0, 200.0, "N s/m"))
-    slide_friction_n: float = field(
-        default=0.5, metadata=limits(0.0, 20.0, "N", "bearing friction (frictionloss)")
-    )
-    turn_damping_nm_s_per_rad: float = field(default=0.02, metadata=limits(0.0, 5.0, "Nm s/rad"))
-    turn_friction_nm: float = field(default=0.01, metadata=limits(0.0, 2.0, "Nm"))
+    friction: Annotated[Finite, limits(0.0, 1.5, "", "pin on housing, sliding")] = 0.3
+    bolt_mass_kg: Annotated[Finite, limits(0.02, 2.0, "kg", "bolt, pin and knob")] = 0.25
+    slide_damping_n_s_per_m: Annotated[Finite, limits(0.0, 200.0, "N s/m")] = 3.0
+    slide_friction_n: Annotated[
+        Finite, limits(0.0, 20.0, "N", "bearing friction (frictionloss)")
+    ] = 0.5
+    turn_damping_nm_s_per_rad: Annotated[Finite, limits(0.0, 5.0, "Nm s/rad")] = 0.02
+    turn_friction_nm: Annotated[Finite, limits(0.0, 2.0, "Nm")] = 0.01
     pose: Pose = field(default_factory=Pose)
+    grasp: Grasp = field(default_factory=Grasp)
     appearance: Appearance = field(default_factory=Appearance)
 
     @property
@@ -139,41 +131,45 @@ class LatchLockParams:
         """Full slide from closed to the open end [m]."""
         return self.slot_end_m + self.open_clearance_m
 
-    def check(self) -> None:
+    def __post_init__(self) -> None:
         pin = self.pin_diameter_m
         if self.slot_width_m <= pin:
-            raise ValueError(
-                f"slot_width_m: {self.slot_width_m:g} is narrower than the pin ({pin:g})"
+            raise SpecError(
+                "slot_width_m", f"{self.slot_width_m:g} is narrower than the pin ({pin:g})"
             )
         if self.slot_width_m - pin < 0.0005:
-            raise ValueError(
-                f"slot_width_m: {self.slot_width_m:g} leaves {1e3 * (self.slot_width_m - pin):.2f}"
-                f" mm beside the {pin:g} m pin; the pin needs at least 0.5 mm"
+            raise SpecError(
+                "slot_width_m",
+                f"{self.slot_width_m:g} leaves {1e3 * (self.slot_width_m - pin):.2f}"
+                f" mm beside the {pin:g} m pin; the pin needs at least 0.5 mm",
             )
         if self.travel_to_stop_m < self.riser_clearance_m + pin + 0.003:
-            raise ValueError(
-                f"travel_to_stop_m: {self.travel_to_stop_m:g} leaves no ceiling lip before "
-                f"the riser (needs > riser_clearance_m + pin + 3 mm)"
+            raise SpecError(
+                "travel_to_stop_m",
+                f"{self.travel_to_stop_m:g} leaves no ceiling lip before "
+                f"the riser (needs > riser_clearance_m + pin + 3 mm)",
             )
         slot_bottom = self.slot_angle_rad - self.slot_play_rad
         if slot_bottom <= self.corridor_play_rad + np.deg2rad(5.0):
-            raise ValueError(
-                f"slot_angle_deg: {self.slot_angle_deg:g} puts the slot within 5° of the "
-                "corridor; the end stop would not hold the pin"
+            raise SpecError(
+                "slot_angle_deg",
+                f"{self.slot_angle_deg:g} puts the slot within 5° of the "
+                "corridor; the end stop would not hold the pin",
             )
         if self.top_angle_rad > np.deg2rad(80.0):
-            raise ValueError(
-                "lift_overshoot_deg: slot_angle_deg + lift_overshoot_deg must stay <= 80°"
+            raise SpecError(
+                "lift_overshoot_deg", "slot_angle_deg + lift_overshoot_deg must stay <= 80°"
             )
         if self.knob_radius_m < self.tip_radius_m + self.knob_diameter_m:
-            raise ValueError(
-                f"knob_radius_m: {self.knob_radius_m:g} puts the grasp inside the housing "
-                f"(pin tip at {self.tip_radius_m:g} m)"
+            raise SpecError(
+                "knob_radius_m",
+                f"{self.knob_radius_m:g} puts the grasp inside the housing "
+                f"(pin tip at {self.tip_radius_m:g} m)",
             )
         if self.axis_height_m < self.knob_diameter_m / 2 + 0.02:
-            raise ValueError(
-                f"axis_height_m: {self.axis_height_m:g} leaves no room for the fingers "
-                "under the knob"
+            raise SpecError(
+                "axis_height_m",
+                f"{self.axis_height_m:g} leaves no room for the fingers under the knob",
             )
 
 
@@ -194,6 +190,10 @@ class LatchLock(Mechanism):
     @property
     def grasp_body(self) -> str:
         return "bolt"
+
+    @property
+    def grasp_geom(self) -> str:
+        return "knob"
 
     @property
     def knob_width_m(self) -> float:
@@ -240,10 +240,13 @@ class LatchLock(Mechanism):
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat()
+            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
         )
         # The lock frame: x to the robot's left, y toward the robot, bolt axis at the origin.
-        frame = {"pos": [0.0, 0.0, p.axis_height_m], "quat": quat_axis_angle((0, 0, 1), np.pi / 2)}
+        frame = {
+            "pos": [0.0, 0.0, p.axis_height_m],
+            "quat": quat_wxyz_from_axis_angle((0, 0, 1), np.pi / 2),
+        }
         housing = mount.add_body(name=self.full("housing"), **frame)
         self._add_walls(spec, housing)
         self._add_visuals(mount, housing)
@@ -318,7 +321,7 @@ class LatchLock(Mechanism):
         bolt.add_site(
             name=self.full("grasp"),
             pos=[knob_x, p.knob_radius_m, 0.0],
-            quat=frame_quat(np.array([0.0, -1.0, 0.0]), np.array([-1.0, 0.0, 0.0])),
+            quat=frame_quat_wxyz(np.array([0.0, -1.0, 0.0]), np.array([-1.0, 0.0, 0.0])),
             size=[0.004, 0, 0],
         )
 

@@ -16,24 +16,46 @@ import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Literal
 
+from pydantic import ConfigDict
+
+from drivers.schema import Model, Text, validate
+from drivers.spec_error import SpecError
 from sim.mechanisms.base import Mechanism
 from sim.mechanisms.cabinet import Cabinet, CabinetParams
 from sim.mechanisms.chain_lock import ChainLock, ChainLockParams
 from sim.mechanisms.drawer_handle import DrawerHandle, DrawerHandleParams
 from sim.mechanisms.latch_lock import LatchLock, LatchLockParams
-from sim.mechanisms.params import read_params
 
 SPECS_DIR = Path(__file__).resolve().parent / "specs"
 
+MechanismType = Literal["latch_lock", "drawer_handle", "chain_lock", "cabinet"]
 #: type name -> (parameter dataclass, builder(name, params) -> Mechanism)
-TYPES: dict[str, tuple[type, Callable[[str, Any], Mechanism]]] = {
+TYPES: dict[MechanismType, tuple[type, Callable[[str, Any], Mechanism]]] = {
     "latch_lock": (LatchLockParams, LatchLock),
     "drawer_handle": (DrawerHandleParams, DrawerHandle),
     "chain_lock": (ChainLockParams, ChainLock),
     "cabinet": (CabinetParams, Cabinet),
 }
+
+
+class MechanismSpecError(SpecError):
+    """A mechanism spec is wrong: ``field`` names the parameter, ``source`` the file."""
+
+    object_word = "a table"
+
+
+class SpecHeader(Model):
+    """What every spec file has besides its type's parameters (the rest of the table)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    key_noun: ClassVar[str] = "key"
+
+    type: MechanismType
+    description: Text = ""
+    name: Text | None = None
+
 
 #: Scene names that pick one compartment of a spec: suffix -> the ``target`` it sets.
 CABINET_SCENES = {
@@ -48,7 +70,7 @@ class MechanismSpec:
     """A parsed, validated spec: its name, type, parameters and where it came from."""
 
     name: str
-    type: str
+    type: MechanismType
     params: Any
     source: Path
     description: str = ""
@@ -67,27 +89,16 @@ def parse_spec(
     table: Mapping[str, object], name: str, source: Path, overrides: Mapping[str, object] | None
 ) -> MechanismSpec:
     """Validate a spec's top-level table (plus ``overrides``) and read its parameters."""
-    body = dict(table)
-    body.update(overrides or {})
-    kind = body.pop("type", None)
-    if kind is None:
-        raise ValueError(f"{source}: type: missing; valid: {', '.join(TYPES)}")
-    if kind not in TYPES:
-        raise ValueError(f"{source}: type: {kind!r} is unknown; valid: {', '.join(TYPES)}")
-    description = body.pop("description", "")
-    name = str(body.pop("name", name))
-    if not isinstance(description, str):
-        raise ValueError(f"{source}: description: {description!r} is not a string")
-    try:
-        params: Any = read_params(TYPES[str(kind)][0], body)
-    except ValueError as exc:
-        raise ValueError(f"{source}: {exc}") from None
-    return MechanismSpec(name, str(kind), params, source, description)
+    body = {**table, **(overrides or {})}
+    header = validate(SpecHeader, body, MechanismSpecError, source=source)
+    rest = {k: v for k, v in body.items() if k not in SpecHeader.model_fields}
+    params: Any = validate(TYPES[header.type][0], rest, MechanismSpecError, source=source)
+    return MechanismSpec(header.name or name, header.type, params, source, header.description)
 
 
 def load_spec(scene: str | Path) -> MechanismSpec:
     """The spec of a named instance (``latch_lock_1``, ``cabinet_door``) or of a TOML file.
-    Raises ValueError naming the scene or the offending parameter."""
+    Raises MechanismSpecError (a ValueError) naming the scene or the offending parameter."""
     text = str(scene)
     overrides: dict[str, object] = {}
     if text in CABINET_SCENES:
@@ -98,13 +109,14 @@ def load_spec(scene: str | Path) -> MechanismSpec:
     else:
         path = Path(text)
         if path.suffix != ".toml" or not path.is_file():
-            raise ValueError(
+            raise MechanismSpecError(
+                "",
                 f"unknown scene {text!r}; valid: empty, {', '.join(named_instances())} "
-                "or a .toml spec file"
+                "or a .toml spec file",
             )
     try:
         table = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+        raise MechanismSpecError("", f"not valid TOML: {exc}", path) from None
     name = text if path.parent == SPECS_DIR else path.stem
     return parse_spec(table, name, path, overrides)

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from drivers.panda.kinematics import FLANGE_D_M, HAND_TCP_OFFSET_M
 from sim.rig.names import RigNames
-from sim.rig.transforms import frame_from_z_x, quat_axis_angle, quat_from_matrix
+from sim.rig.transforms import frame_from_z_x, quat_wxyz_from_axis_angle, quat_wxyz_from_matrix
 
 #: ATI Mini40 (12.2 mm) plus its tool adapter plate (5 mm) [m].
 SENSOR_STACK_M = 0.0172
@@ -104,7 +104,7 @@ def add_wrist(link7: mujoco.MjsBody, camera: CameraMount) -> mujoco.MjsBody:
     handle = link7.add_body(
         name="teach_handle_body",
         pos=handle_pos,
-        quat=quat_axis_angle((0, 0, 1), -np.pi / 4),
+        quat=quat_wxyz_from_axis_angle((0, 0, 1), -np.pi / 4),
         mass=0.1,
         inertia=[1e-4, 1e-4, 1e-4],
         gravcomp=1.0,
@@ -124,7 +124,7 @@ def add_wrist(link7: mujoco.MjsBody, camera: CameraMount) -> mujoco.MjsBody:
     hand = link7.add_body(
         name=RigNames.HAND,
         pos=[0, 0, FLANGE_D_M + SENSOR_STACK_M],
-        quat=quat_from_matrix(hand_pose[:3, :3]),
+        quat=quat_wxyz_from_matrix(hand_pose[:3, :3]),
         mass=HAND_MASS_KG + CAMERA_MASS_KG,
         ipos=[-0.01, 0, 0.03],
         inertia=[0.001, 0.0025, 0.0017],
@@ -132,7 +132,9 @@ def add_wrist(link7: mujoco.MjsBody, camera: CameraMount) -> mujoco.MjsBody:
     )
     hand.explicitinertial = True
     hand.add_site(
-        name=RigNames.FT_SITE, quat=quat_axis_angle((0, 0, 1), np.pi / 4), size=[0.004, 0, 0]
+        name=RigNames.FT_SITE,
+        quat=quat_wxyz_from_axis_angle((0, 0, 1), np.pi / 4),
+        size=[0.004, 0, 0],
     )
     hand.add_site(name=RigNames.EE_SITE, pos=[0, 0, HAND_TCP_OFFSET_M], size=[0.004, 0, 0])
     hand.add_geom(
@@ -208,7 +210,7 @@ def _add_camera(hand: mujoco.MjsBody, mount: CameraMount) -> None:
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[0.0125, 0.045, 0.0125],
         pos=np.add(mount.offset_m, (0.005, 0.0, 0.0)),
-        quat=quat_from_matrix(optical[:3, :3]),
+        quat=quat_wxyz_from_matrix(optical[:3, :3]),
         rgba=(0.1, 0.1, 0.12, 1),
         contype=0,
         conaffinity=0,
@@ -217,7 +219,7 @@ def _add_camera(hand: mujoco.MjsBody, mount: CameraMount) -> None:
     hand.add_camera(
         name=RigNames.CAMERA,
         pos=list(mount.offset_m),
-        quat=quat_from_matrix(cam_rot),
+        quat=quat_wxyz_from_matrix(cam_rot),
         fovy=mount.fovy_deg,
     )
 

@@ -16,7 +16,7 @@ import numpy as np
 from drivers.panda.kinematics import DH_TABLE, FLANGE_D_M
 from drivers.panda.limits import PANDA_LIMITS
 from sim.rig.names import RigNames
-from sim.rig.transforms import quat_axis_angle
+from sim.rig.transforms import quat_wxyz_from_axis_angle
 
 #: (mass [kg], centre of mass [m], inertia ixx iyy izz ixy ixz iyz [kg m²]) of link0..link7.
 LINK_INERTIALS: tuple[tuple[float, tuple[float, ...], tuple[float, ...]], ...] = (
@@ -129,7 +129,7 @@ def add_panda(parent: mujoco.MjsBody) -> mujoco.MjsBody:
         body = body.add_body(
             name=f"panda_link{i}",
             pos=[a, -np.sin(alpha) * d, np.cos(alpha) * d],
-            quat=quat_axis_angle((1.0, 0.0, 0.0), alpha),
+            quat=quat_wxyz_from_axis_angle((1.0, 0.0, 0.0), alpha),
             mass=mass,
             ipos=com,
             fullinertia=inertia,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 
@@ -11,13 +10,22 @@ import pytest
 import zenoh
 
 from controller.daemon.commands import CommandError, decode_stop, decode_twist
-from controller.daemon.requests import Fields, RequestError, decode_request
+from controller.daemon.requests import (
+    MAX_REQUEST_BYTES,
+    RequestError,
+    choice,
+    decode_request,
+    given,
+    integer,
+    number,
+    text,
+)
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
 
 TWIST = encoding_of(pb.TwistCommand)
 STOP = encoding_of(pb.StopCommand)
-REQUEST = encoding_of(pb.Request)
+MODE = encoding_of(pb.ModeRequest)
 
 
 def _twist(twist: list[float], deadline_ms: float = 0.0, seq: int = 3, client: str = "me") -> bytes:
@@ -48,12 +56,12 @@ def test_a_huge_finite_twist_is_rejected_not_raised() -> None:
 
 
 def test_a_request_put_on_cmd_twist_is_not_a_twist() -> None:
-    """A Request whose JSON is 48 bytes long parses as six packed doubles of a TwistCommand:
-    its type is checked by the encoding, and by the fields the schema does not know."""
-    request = pb.Request(client="abc", payload_json="x" * 48).SerializeToString()
+    """A request whose second field is a 48-byte string parses as six packed doubles of a
+    TwistCommand: its type is checked by the encoding, and by the fields it does not know."""
+    request = pb.RecordStartRequest(name="abc", topics=["x" * 48]).SerializeToString()
     with pytest.raises(CommandError) as by_encoding:
-        decode_twist(request, REQUEST, 0.5, 1.0)
-    assert by_encoding.value.field == "encoding" and "tether.v1.Request" in str(by_encoding.value)
+        decode_twist(request, encoding_of(pb.RecordStartRequest), 0.5, 1.0)
+    assert by_encoding.value.field == "encoding" and "RecordStartRequest" in str(by_encoding.value)
     with pytest.raises(CommandError) as by_fields:
         decode_twist(request, TWIST, 0.5, 1.0)  # even when it lies about its type
     assert by_fields.value.field == "#1"
@@ -113,63 +121,52 @@ def test_stop_reasons_decode_and_garbage_is_named() -> None:
         decode_stop(b"", TWIST)
 
 
-def _request(fields: object) -> bytes:
-    return pb.Request(client="me", payload_json=json.dumps(fields)).SerializeToString()
+def _mode(mode: str = "hold", client: str = "me") -> bytes:
+    return pb.ModeRequest(mode=mode, client=client).SerializeToString()
 
 
-def test_requests_decode_to_their_client_and_fields() -> None:
-    assert decode_request(_request({"a": 1}), REQUEST) == ("me", {"a": 1})
-    assert decode_request(_request({}), REQUEST) == ("me", {})
+def test_requests_decode_to_their_message() -> None:
+    request = decode_request(pb.ModeRequest, _mode(), MODE)
+    assert request.mode == "hold" and request.client == "me"
     for payload, encoding, field in [
-        (b"\xff\xfe", REQUEST, "payload"),
-        (pb.Request(payload_json="[1, 2]").SerializeToString(), REQUEST, "payload_json"),
-        (pb.Request(payload_json="{").SerializeToString(), REQUEST, "payload_json"),
-        (_request({}), TWIST, "encoding"),
-        (_request({}), None, "encoding"),
+        (b"\xff\xfe", MODE, "payload"),
+        (_mode(), TWIST, "encoding"),
+        (_mode(), None, "encoding"),
+        (_mode(), zenoh.Encoding("application/protobuf;tether.v2.ModeRequest"), "encoding"),
+        (_mode() + b"\x90\x01\x01", MODE, "#18"),
+        (_mode(client="two words"), MODE, "client"),
+        (b"x" * (MAX_REQUEST_BYTES + 1), MODE, "payload"),
     ]:
         with pytest.raises(RequestError) as error:
-            decode_request(payload, encoding)
+            decode_request(pb.ModeRequest, payload, encoding)
         assert error.value.field == field
 
 
 def test_an_empty_or_cut_request_is_no_request() -> None:
-    """Random, truncated or empty payloads parsed as a valid empty Request, and services with
-    only optional fields ran on them (world resets, F/T re-tares, stops)."""
-    whole = _request({"seed": 3})
-    cut_after_client = whole[: 2 + len("me")]  # the client field, then nothing
-    for payload in (b"", cut_after_client, pb.Request(client="me").SerializeToString()):
-        with pytest.raises(RequestError) as error:
-            decode_request(payload, REQUEST)
-        assert error.value.field == "payload_json"
-    for cut in range(len(cut_after_client) + 1, len(whole)):
+    """Random, truncated or empty payloads parsed as valid empty requests, and services with
+    only optional fields ran on them (world resets, F/T re-tares, stops). A request names its
+    client in its last field, which a cut loses first."""
+    whole = pb.StopRequest(reason="enough", client="me").SerializeToString()
+    for cut in range(len(whole)):
         with pytest.raises(RequestError):
-            decode_request(whole[:cut], REQUEST)
+            decode_request(pb.StopRequest, whole[:cut], encoding_of(pb.StopRequest))
+    assert decode_request(pb.StopRequest, whole, encoding_of(pb.StopRequest)).reason == "enough"
 
 
-def test_fields_check_types_ranges_and_unknown_names() -> None:
-    f = Fields({"mode": "hold", "width_m": 0.04, "n": 3, "flag": True, "v": [1, 2, 3]})
-    assert f.choice("mode", ["hold", "idle"]) == "hold"
-    assert f.number("width_m", 0.0, 0.08, "m") == 0.04
-    assert f.integer("n", 0, 10) == 3
-    assert f.boolean("flag") is True
-    assert f.vector("v", 3) == [1.0, 2.0, 3.0]
-    assert f.number("absent", 0.0, 1.0, default=0.5) == 0.5
-    f.finish()
-    bad: list[tuple[dict[str, object], Callable[[Fields], object], str]] = [
-        ({"x": "a"}, lambda g: g.number("x", 0, 1), "x"),
-        ({"x": 2.0}, lambda g: g.number("x", 0, 1), "x"),
-        ({"x": math.nan}, lambda g: g.number("x", 0, 1), "x"),
-        ({"x": True}, lambda g: g.integer("x", 0, 1), "x"),
-        ({"x": "z"}, lambda g: g.choice("x", ["a"]), "x"),
-        ({"x": [1, math.inf]}, lambda g: g.vector("x", 2), "x[1]"),
-        ({}, lambda g: g.string("x"), "x"),
+def test_values_are_checked_with_their_field_named() -> None:
+    assert number(0.04, "width_m", 0.0, 0.08, "m") == 0.04
+    assert integer(3, "samples", 1, 10) == 3
+    assert choice("hold", "mode", ["hold", "idle"]) == "hold"
+    assert given(pb.SkillStatusRequest(), "id", "last") == "last"
+    assert given(pb.SkillStatusRequest(id=""), "id", "last") == ""  # given, though empty
+    bad: list[tuple[Callable[[], object], str]] = [
+        (lambda: number(2.0, "x", 0, 1), "x"),
+        (lambda: number(math.nan, "x", 0, 1), "x"),
+        (lambda: integer(11, "n", 0, 10), "n"),
+        (lambda: choice("z", "mode", ["a"]), "mode"),
+        (lambda: text("x" * 501, "reason", 500), "reason"),
     ]
-    for data, read, field in bad:
+    for check, field in bad:
         with pytest.raises(RequestError) as error:
-            read(Fields(data))
+            check()
         assert error.value.field == field
-    extra = Fields({"mode": "hold", "typo": 1})
-    extra.string("mode")
-    with pytest.raises(RequestError, match="unknown field") as error:
-        extra.finish()
-    assert error.value.field == "typo"

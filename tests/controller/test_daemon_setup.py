@@ -9,6 +9,7 @@ import pytest
 
 from controller.daemon.config import DaemonConfig, DeviceChoice
 from controller.daemon.devices import open_devices
+from controller.daemon.plugins import DaemonPlugin, load_plugin
 from controller.transport import DEFAULT_ENDPOINT, ENDPOINT_ENV, TransportConfig
 
 
@@ -84,8 +85,20 @@ def test_daemon_configs_are_validated() -> None:
         DaemonConfig(robot="two words")
     with pytest.raises(ValueError, match="state_decimation"):
         DaemonConfig(state_decimation=0)
+
+
+def test_a_backend_plug_in_checks_its_options() -> None:
+    sim = load_plugin("sim")
+    assert type(sim).__module__ == "sim.plugin.daemon" and sim.can_reset_world
+    assert sim.check_options({"scene": "latch_lock_1", "seed": "3"})["seed"] == 3
     with pytest.raises(ValueError, match="pace"):
-        DaemonConfig(devices=DeviceChoice(pace="slow"))
+        sim.check_options({"pace": "slow"})
+    with pytest.raises(ValueError, match=r"not flavour"):
+        sim.check_options({"flavour": "x"})
+    bare = load_plugin("mock")  # no plug-in: it adds nothing and takes no options
+    assert type(bare) is DaemonPlugin and not bare.can_reset_world
+    with pytest.raises(ValueError, match="takes none"):
+        open_devices(DeviceChoice(backend="mock", options={"scene": "x"}), "panda", bare)
 
 
 def test_a_backend_name_opens_every_kind_it_provides() -> None:
@@ -97,7 +110,7 @@ def test_a_backend_name_opens_every_kind_it_provides() -> None:
             "force_torque": "mock",
             "camera": "mock",
         }
-        assert devices.arm.is_connected and devices.simulation is None
+        assert devices.arm.is_connected and devices.arm.paced_by_caller
         assert devices.camera is not None and not devices.camera.is_connected  # its thread's job
     finally:
         devices.close()

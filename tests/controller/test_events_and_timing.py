@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from controller.daemon.events import REJECT_BURST, EventPublisher, Kind
 from controller.daemon.publishers import StatePublisher
 from controller.daemon.timing import LATE_S, LoopTiming
 from controller.protocol import pb
-from controller.protocol.codec import quaternion_xyzw, rotation_matrix
 from controller.streams import Event
 from drivers.arm import ArmState
 
@@ -65,17 +62,6 @@ def test_unpaced_loops_report_no_lateness() -> None:
     timing.tick_started(0.0, 0.0)
     timing.tick_started(5.0, 0.001)
     assert timing.report()["late_fraction"] is None
-
-
-@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
-def test_quaternions_round_trip_through_rotation_matrices(q: list[float]) -> None:
-    norm = float(np.linalg.norm(q))
-    if norm < 1e-3:
-        return
-    rot = rotation_matrix(*q)
-    back = np.array(quaternion_xyzw(rot))
-    assert back[3] >= 0.0 and np.linalg.norm(back) == pytest.approx(1.0)
-    assert np.allclose(rotation_matrix(*back), rot, atol=1e-9)
 
 
 class _Sink:

@@ -9,9 +9,9 @@ from hypothesis.extra.numpy import arrays
 
 from controller.laws import operational_space_torques, pose_error
 from controller.laws.pose_error import rotation_error
-from controller.laws.velocity_impedance import _rotation
 from drivers.panda.kinematics import pose_jacobian
 from drivers.panda.limits import PANDA_LIMITS
+from drivers.spatial import so3_exp
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
 vectors3 = arrays(np.float64, 3, elements=finite)
@@ -44,21 +44,21 @@ def test_task_torques_are_jacobian_transpose_times_wrench(seed: int, wrench: np.
 @settings(max_examples=100, deadline=None)
 @given(vectors3, vectors3)
 def test_rotation_error_turns_current_into_target(a: np.ndarray, b: np.ndarray) -> None:
-    current, target = _rotation(a), _rotation(b)
+    current, target = so3_exp(a), so3_exp(b)
     err = rotation_error(target, current)
     assert np.linalg.norm(err) <= np.pi + 1e-9
-    assert np.allclose(_rotation(err) @ current, target, atol=1e-6)
+    assert np.allclose(so3_exp(err) @ current, target, atol=1e-6)
 
 
 def test_rotation_error_handles_half_turns() -> None:
-    target = _rotation(np.array([0.0, 0.0, np.pi]))
+    target = so3_exp(np.array([0.0, 0.0, np.pi]))
     err = rotation_error(target, np.eye(3))
     assert np.isclose(np.linalg.norm(err), np.pi)
-    assert np.allclose(_rotation(err), target, atol=1e-9)
+    assert np.allclose(so3_exp(err), target, atol=1e-9)
 
 
 def test_pose_error_is_position_then_rotation() -> None:
     target, current = np.eye(4), np.eye(4)
     target[:3, 3] = [0.1, -0.2, 0.3]
-    target[:3, :3] = _rotation(np.array([0.0, 0.2, 0.0]))
+    target[:3, :3] = so3_exp(np.array([0.0, 0.2, 0.0]))
     assert np.allclose(pose_error(target, current), [0.1, -0.2, 0.3, 0.0, 0.2, 0.0])

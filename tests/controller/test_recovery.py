@@ -4,6 +4,7 @@ rebuilds an indexed file from whatever prefix of a recording survived."""
 from __future__ import annotations
 
 import os
+import struct
 from pathlib import Path
 
 import pytest
@@ -135,7 +136,9 @@ def test_tether_record_recover_reports_what_it_recovered_and_where_the_cut_was(
 ) -> None:
     full = write_recording(tmp_path / "full.mcap")
     cut = tmp_path / "demo.mcap"
-    cut.write_bytes(full[: len(full) // 2])
+    # Cut half way through the data section (the footer says where the summary starts).
+    (summary_start,) = struct.unpack_from("<Q", full, len(full) - 8 - 20)
+    cut.write_bytes(full[: summary_start // 2])
     assert main(["record", "recover", str(cut)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith(f"{cut}: cut off: a ")

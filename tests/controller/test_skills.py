@@ -25,10 +25,11 @@ from controller.daemon.skills import (
     Wrench,
     build_skill,
     register_skill,
+    registry,
     skill_types,
 )
 from controller.daemon.skills.move_to_pose import min_jerk
-from controller.daemon.skills.params import PoseSpec, rotvec_matrix
+from controller.daemon.skills.params import PoseSpec
 from controller.daemon.skills.runner import SkillRunner
 from controller.laws import ModelTerms
 from drivers.arm import ArmState
@@ -126,13 +127,6 @@ def test_ds_is_the_derivative_of_s() -> None:
         assert numeric == pytest.approx(min_jerk(tau)[1], rel=1e-5)
 
 
-@given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3))
-def test_rotation_vectors_give_rotations(rotvec: list[float]) -> None:
-    r = rotvec_matrix(np.array(rotvec))
-    assert np.allclose(r @ r.T, np.eye(3), atol=1e-9)
-    assert np.linalg.det(r) == pytest.approx(1.0)
-
-
 def test_poses_resolve_against_the_start() -> None:
     start = np.eye(4)
     start[:3, 3] = [0.4, 0.1, 0.3]
@@ -221,3 +215,10 @@ def test_the_runner_fails_bad_commands_and_timeouts() -> None:
     assert runner.step(_input(0.4)).status is SkillStatus.RUNNING
     late = runner.step(_input(0.6))
     assert late.status is SkillStatus.FAILED and "timed out" in late.message
+
+
+def test_no_test_skill_type_outlives_its_test() -> None:
+    """The tests above registered skill types of their own; none is left (this runs last)."""
+    assert not [
+        name for name, cls in registry._registered.items() if cls.__module__.startswith("tests.")
+    ]

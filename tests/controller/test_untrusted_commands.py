@@ -120,8 +120,8 @@ def test_a_repeated_seq_is_rejected_with_an_event(sim: Harness) -> None:
 
 
 def test_a_twist_with_the_wrong_encoding_is_rejected(sim: Harness) -> None:
-    """A Request published on cmd/twist decoded as a twist and moved the arm."""
-    request = pb.Request(client="abc", payload_json="x" * 48).SerializeToString()
+    """A request published on cmd/twist decoded as a twist and moved the arm."""
+    request = pb.RecordStartRequest(name="abc", topics=["x" * 48]).SerializeToString()
     sim.twists.push(request, None)
     sim.twists.push(request)  # claims to be a twist: its fields give it away
     sim.step(20)

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from controller.client import TetherClient
 from controller.streams import Event, RobotState, Stream
+from sim.plugin.client import SimClient
 from tether.daemon_process import DaemonProcess
 
 DAEMON_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
@@ -43,11 +44,17 @@ def client(daemon: DaemonProcess) -> Iterator[TetherClient]:
         yield c
 
 
+@pytest.fixture(scope="package")
+def sim(client: TetherClient) -> SimClient:
+    """The sim's services, through the shared client."""
+    return SimClient(client)
+
+
 @pytest.fixture
-def robot(client: TetherClient, daemon: DaemonProcess) -> TetherClient:
+def robot(client: TetherClient, sim: SimClient, daemon: DaemonProcess) -> TetherClient:
     """The client, with the sim reset and the robot holding still."""
     assert daemon.alive, "the daemon died in an earlier test"
-    client.sim_reset(seed=0)
+    sim.reset(seed=0)
     wait_for(lambda: client.state().mode == "hold", 5.0)
     return client
 

@@ -4,6 +4,7 @@ recordings and releases the hardware."""
 from __future__ import annotations
 
 import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -40,3 +41,20 @@ def test_a_signal_holds_the_robot_closes_recordings_and_exits_cleanly(
         summary = make_reader(stream).get_summary()  # a finished file has its summary
     assert summary is not None and summary.statistics is not None
     assert summary.statistics.message_count > 0
+
+
+def test_a_daemon_is_ready_when_its_liveliness_token_is_seen_not_when_it_prints() -> None:
+    """A process that prints the old ready line but serves nothing is not ready; a daemon that
+    is ready answers a client at once."""
+    impostor = DaemonProcess()
+    impostor.command = [
+        sys.executable,
+        "-c",
+        "import time; print('tether controller: ready', flush=True); time.sleep(30)",
+    ]
+    with pytest.raises(RuntimeError, match="did not get ready"):
+        impostor.start(timeout_s=2.0)
+    assert not impostor.alive
+    with DaemonProcess(["--no-camera"]) as daemon:
+        with TetherClient(transport=daemon.transport, connect_timeout_s=0.5) as client:
+            assert client.info().protocol == "tether.v1"

@@ -11,6 +11,7 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from controller.client import SkillFailedError, TetherClient
 from controller.streams import Stream
+from sim.plugin.client import SimClient
 from tests.integration.conftest import servo_to, settle, stream_twist, wait_event, wait_for
 
 
@@ -120,32 +121,41 @@ def test_the_camera_publishes_color_depth_and_calibration(robot: TetherClient) -
     assert info.width == 320 and len(info.K) == 9 and info.K[0] > 0
 
 
-def test_info_and_the_sim_services_answer(robot: TetherClient) -> None:
+def test_info_and_the_sim_services_answer(robot: TetherClient, sim: SimClient) -> None:
     info = robot.info()
-    assert info["robot"] == "panda" and info["protocol"] == "tether.v1"
-    assert info["backends"]["arm"] == "sim" and info["simulation"]["scene"] == "empty"
-    assert {"hold_at_pose", "move_to_pose"} <= set(info["skills"])
-    assert "pytest" in info["clients"]
-    truth = robot.sim_ground_truth()
-    assert truth["scene"] == "empty" and truth["time_s"] > 0
+    assert info.robot == "panda" and info.protocol == "tether.v1"
+    assert info.backends["arm"] == "sim" and info.backend_info["scene"] == "empty"
+    assert {"hold_at_pose", "move_to_pose"} <= set(info.skills)
+    assert "pytest" in info.clients
+    assert {"sim/reset", "world/reset", "record/fetch"} <= set(info.services)
+    truth = sim.ground_truth()
+    assert truth.scene == "empty" and truth.time_s > 0 and not truth.is_open
     time.sleep(0.3)  # the fixture's reset was just now: let the clock run past the next one's
     before = robot.state().time_s
-    robot.sim_reset(seed=1)
+    sim.reset(seed=1)
     assert robot.state().time_s < before  # the sim clock started over
     stats = robot.stats()
-    assert stats["ticks"] > 0 and stats["peak_rss_mb"] > 0
+    assert stats.ticks > 0 and stats.peak_rss_mb > 0 and stats.period_us.HasField("p99")
 
 
-def test_a_reset_names_the_last_state_of_the_old_world(robot: TetherClient) -> None:
+def test_a_world_reset_is_the_backends_own(robot: TetherClient) -> None:
+    time.sleep(0.3)
+    before = robot.state().time_s
+    reply = robot.reset_world("the test put it back")
+    assert "reset" in reply.how and reply.state_seq > 0
+    assert robot.state().time_s < before  # the sim did it: its clock started over
+
+
+def test_a_reset_names_the_last_state_of_the_old_world(robot: TetherClient, sim: SimClient) -> None:
     time.sleep(0.2)  # let the sim clock run past where a reset puts it
     with robot.subscribe_state() as states:
         states.fresh()
-        answer = robot.sim_reset(seed=1)
+        answer = sim.reset(seed=1)
         after = robot.state()
         time.sleep(0.05)  # the old world's last states may still be on their way
         seen = states.drain()
-    assert after.seq > answer["state_seq"] > 0
-    old = [s.time_s for s in seen if s.seq <= answer["state_seq"]]
-    new = [s.time_s for s in seen if s.seq > answer["state_seq"]]
+    assert after.seq > answer.state_seq > 0
+    old = [s.time_s for s in seen if s.seq <= answer.state_seq]
+    new = [s.time_s for s in seen if s.seq > answer.state_seq]
     assert old and new
     assert min(old) > max(new)  # the sim clock started over exactly after state_seq

@@ -19,12 +19,14 @@ import zenoh
 
 from controller.client import RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
+from sim.plugin import sim_pb2 as spb
+from sim.plugin.client import SimClient
 from tests.integration.conftest import settle, wait_event, wait_for
 from tether.daemon_process import DaemonProcess
 
 #: The encodings an outside client puts, as docs/protocol.md spells them.
 TWIST = zenoh.Encoding("application/protobuf;tether.v1.TwistCommand")
-REQUEST = zenoh.Encoding("application/protobuf;tether.v1.Request")
+RECORD_START = zenoh.Encoding("application/protobuf;tether.v1.RecordStartRequest")
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +42,7 @@ def victim(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DaemonProcess]:
 def robot(victim: DaemonProcess) -> Iterator[TetherClient]:
     assert victim.alive, "the daemon died in an earlier test"
     with TetherClient(transport=victim.transport, name="owner") as client:
-        client.sim_reset(seed=0)
+        SimClient(client).reset(seed=0)
         wait_for(lambda: client.state().mode == "hold", 5.0)
         yield client
 
@@ -92,7 +94,7 @@ def test_far_or_pending_stops_at_a_time_never_lock_up_the_services(
     srv/stop then timed out for 120 s."""
     for _ in range(4):
         with pytest.raises(RequestRejectedError) as far:
-            robot.request("record/stop", {"at_time_s": 1e9}, timeout_s=2.0)
+            robot.call("record/stop", pb.RecordStopRequest(at_time_s=1e9), pb.RecordingSummary, 2.0)
         assert far.value.field == "at_time_s"
     # Valid stops at a device time a few seconds ahead wait in the slow lane; they fill it,
     # and the rest of the daemon answers at once all the same.
@@ -101,7 +103,8 @@ def test_far_or_pending_stops_at_a_time_never_lock_up_the_services(
 
     def stop_later() -> None:
         try:
-            robot.request("record/stop", {"at_time_s": soon}, timeout_s=20.0)
+            request = pb.RecordStopRequest(at_time_s=soon)
+            robot.call("record/stop", request, pb.RecordingSummary, 20.0)
             answers.append("ok")
         except RequestRejectedError as exc:
             answers.append(exc.error)
@@ -125,9 +128,9 @@ def test_a_request_put_on_cmd_twist_moves_nothing(
     robot: TetherClient, outsider: zenoh.Session
 ) -> None:
     before = settle(robot).position_m
-    request = pb.Request(client="abc", payload_json="x" * 48).SerializeToString()
+    request = pb.RecordStartRequest(name="abc", topics=["x" * 48]).SerializeToString()
     with robot.events() as events:
-        for encoding in (REQUEST, TWIST, None):
+        for encoding in (RECORD_START, TWIST, None):
             outsider.put(robot.keys.cmd_twist, request, encoding=encoding)
         time.sleep(0.3)
         fields = [e.details["field"] for e in events.drain() if e.kind == "REJECTED"]
@@ -142,25 +145,26 @@ def test_random_and_cut_payloads_run_no_service(
     """2,240 random, truncated or wrong-type payloads once parsed as valid empty requests:
     about 250 world resets, 257 F/T re-tares and 227 stops ran."""
     rng = random.Random(7)
-    whole = pb.Request(client="x", payload_json='{"seed": 1}').SerializeToString()
     payloads = [bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 40))) for _ in range(60)]
-    payloads += [whole[:cut] for cut in range(len(whole))]
-    payloads += [pb.TwistCommand(seq=1).SerializeToString(), b""]
     start = robot.state().time_s
     with robot.events() as events:
-        for service in ("sim/reset", "ft/bias", "stop"):
-            for payload in payloads:
-                for encoding in (REQUEST, None):
+        for service, request in (
+            ("sim/reset", spb.ResetRequest(seed=1, client="x")),
+            ("ft/bias", pb.FtBiasRequest(samples=5, client="x")),
+            ("stop", pb.StopRequest(reason="cut", client="x")),
+        ):
+            whole = request.SerializeToString()
+            encoding = zenoh.Encoding(f"application/protobuf;{request.DESCRIPTOR.full_name}")
+            cut = [whole[:end] for end in range(len(whole))]
+            wrong_type = [pb.TwistCommand(seq=1).SerializeToString()]
+            for payload in [*payloads, *cut, *wrong_type]:
+                for given in (encoding, None):
                     replies = list(
                         outsider.get(
-                            robot.keys.srv(service),
-                            payload=payload,
-                            encoding=encoding,
-                            timeout=5.0,
+                            robot.keys.srv(service), payload=payload, encoding=given, timeout=5.0
                         )
                     )
-                    assert len(replies) == 1 and replies[0].ok is not None
-                    assert not pb.Reply.FromString(replies[0].ok.payload.to_bytes()).ok
+                    assert len(replies) == 1 and replies[0].err is not None, (service, payload)
         ran = [e for e in events.drain() if e.kind in ("MODE_CHANGED", "INFO")]
     assert not [e for e in ran if "reset" in e.message or "stop" in e.message]
     assert robot.state().time_s > start  # the world was never reset

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,7 @@ from controller.client import RequestRejectedError, TetherClient
 from controller.daemon.recorder import MAX_RECORDINGS
 from controller.protocol.topics import TOPIC_TYPES
 from controller.recording import read_messages, read_metadata
-from tests.integration.conftest import stream_twist
+from tests.integration.conftest import stream_twist, wait_for
 from tether.daemon_process import DaemonProcess
 
 
@@ -32,18 +31,23 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
 ) -> None:
     topics = list(TOPIC_TYPES)
     assert robot.start_recording("all.mcap", topics, {"test": {"case": "all"}}) == "all.mcap"
+    frames: list[object] = []
+    color = robot.session.declare_subscriber(robot.keys.camera("wrist", "color"), frames.append)
     stream_twist(robot, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0], seconds=0.2)
     robot.stop("end of test")
-    time.sleep(0.5)  # the camera runs at 5 Hz here
+    # The camera runs at 5 Hz here, slower where rendering on the CPU is: one frame published
+    # while recording is one recorded.
+    wait_for(lambda: len(frames) > 0, 10.0, "a camera frame")
+    color.undeclare()
     summary = robot.stop_recording("all.mcap")
-    assert summary["dropped"] == 0
-    assert Path(summary["path"]) == record_dir / "all.mcap"
+    assert summary.dropped == 0
+    assert Path(summary.path) == record_dir / "all.mcap"
     path = robot.fetch_recording("all.mcap", tmp_path / "fetched" / "all.mcap")
     assert path.read_bytes() == (record_dir / "all.mcap").read_bytes()
     prefix = robot.keys.prefix
     expected = {f"{prefix}/{t}": cls.DESCRIPTOR.full_name for t, cls in TOPIC_TYPES.items()}
     assert _channels(path) == expected
-    counts = summary["counts"]
+    counts = summary.counts
     for topic in (
         "state",
         "wrench",
@@ -58,6 +62,8 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
     assert len(states) == counts[f"{prefix}/state"] > 100
     # Every state the daemon published while recording is there, one per 1 ms tick. (How
     # many that is depends on how well the loop kept pace on a loaded machine.)
+    # Log times are the device clock (a fast-pace recording plays on the sim's timeline).
+    assert all(m.log_time_ns == round(m.message.header.time_s * 1e9) for m in states)
     seqs = [m.message.header.seq for m in states]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
     ticks_ms = np.diff([m.message.header.time_s for m in states]) * 1e3
@@ -133,7 +139,7 @@ def test_recordings_are_capped(robot: TetherClient) -> None:
                 robot.stop_recording(name)
             except RequestRejectedError:
                 pass
-    assert robot.request("record/status")["recordings"] == []
+    assert not robot.recording_status().recordings
 
 
 def test_fetch_names_a_finished_recording(robot: TetherClient, tmp_path: Path) -> None:

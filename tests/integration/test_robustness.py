@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 import subprocess
@@ -15,8 +16,11 @@ import zenoh
 
 from controller.client import DaemonNotFoundError, RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.services import SERVICES as SERVICES_OF_THE_CORE
 from controller.protocol.wire import encoding_of
 from controller.transport import TransportConfig
+from sim.plugin.client import SimClient
+from sim.plugin.services import SIM_SERVICES
 from tests.integration.conftest import (
     put_until_event,
     settle,
@@ -29,25 +33,19 @@ from tether.daemon_process import DaemonProcess, free_endpoint
 GARBAGE = [b"\xff\xfe\xfd garbage", b"\x0a\xff\xff\xff\xff\x0f", b"", b'{"mode": "hold"}']
 TWIST = encoding_of(pb.TwistCommand)
 STOP = encoding_of(pb.StopCommand)
-SERVICES = [
-    "info",
-    "stats",
-    "mode",
-    "stop",
-    "skill/start",
-    "skill/abort",
-    "skill/status",
-    "gripper",
-    "record/start",
-    "record/stop",
-    "record/status",
-    "ft/bias",
-    "sim/reset",
-    "sim/scene",
-    "sim/ground_truth",
-]
-#: Services that need fields, so an empty or wrong request must be rejected.
-NEED_FIELDS = {"mode", "skill/start", "gripper", "record/start"}
+#: Every service the sim daemon offers: its request and reply.
+SERVICES = SERVICES_OF_THE_CORE | SIM_SERVICES
+#: A request's field 15, ``client = "t"``, as bytes: the same in every request message.
+NAMED = b"\x7a\x01t"
+#: Services that need fields, so a request naming only its client must be rejected.
+NEED_FIELDS = {
+    "mode": "mode",
+    "skill/start": "skill_json",
+    "gripper": "action",
+    "record/start": "name",
+    "record/fetch": "name",
+    "sim/demonstrate": "style",
+}
 
 
 def _alive_and_controlling(client: TetherClient, daemon: DaemonProcess) -> None:
@@ -79,29 +77,29 @@ def test_malformed_commands_are_rejected_and_the_loop_keeps_running(
     _alive_and_controlling(robot, daemon)
 
 
-@pytest.mark.parametrize("service", SERVICES)
+@pytest.mark.parametrize("service", sorted(set(SERVICES) - {"world/reset", "operator/done"}))
 def test_malformed_queries_get_an_error_reply_and_the_loop_keeps_running(
     robot: TetherClient, daemon: DaemonProcess, service: str
 ) -> None:
+    request, reply = SERVICES[service]
+    encoding = encoding_of(request)
+    cases = [
+        (b"\xff\xfe\xfd not a request", encoding, "payload"),
+        (b"", zenoh.Encoding("zenoh/bytes"), "encoding"),
+        (b"", None, "encoding"),
+        (b"", encoding_of(pb.TwistCommand), "encoding"),
+        (b"", encoding, "client"),  # empty: no client, which a cut loses first
+        (NAMED + b"\xc0\x3e\x01", encoding, "#1000"),  # field 1000, unknown to every request
+    ]
     with robot.events() as events:
-        with pytest.raises(RequestRejectedError) as garbled:
-            robot.request_raw(service, b"\xff\xfe\xfd not a request")
-        assert garbled.value.field == "payload"
-        with pytest.raises(RequestRejectedError) as untyped:
-            robot.request_raw(service, b"", encoding=zenoh.Encoding("zenoh/bytes"))
-        assert untyped.value.field == "encoding"
-        with pytest.raises(RequestRejectedError) as empty:
-            robot.request_raw(service, b"")
-        assert empty.value.field == "payload_json"
-        not_json = pb.Request(client="t", payload_json="{not json").SerializeToString()
-        with pytest.raises(RequestRejectedError) as bad_json:
-            robot.request_raw(service, not_json)
-        assert bad_json.value.field == "payload_json"
-        with pytest.raises(RequestRejectedError, match=r"unknown field|missing"):
-            robot.request(service, {"no_such_field": 1})
+        for payload, given, field in cases:
+            with pytest.raises(RequestRejectedError) as refused:
+                robot.call_raw(service, payload, given, reply)
+            assert refused.value.field == field, (payload, given)
         if service in NEED_FIELDS:
-            with pytest.raises(RequestRejectedError, match="missing"):
-                robot.request(service, {})
+            with pytest.raises(RequestRejectedError) as empty:
+                robot.call(service, request(), reply)
+            assert empty.value.field == NEED_FIELDS[service]
         wait_event(events, lambda e: e.kind == "REJECTED" and e.source == f"srv/{service}")
     _alive_and_controlling(robot, daemon)
 
@@ -161,7 +159,7 @@ def test_bad_twists_are_rejected_and_nothing_moves(
             {"skill": {"type": "hold_at_pose", "params": {"offset_m": [0.2, 0.0, 0.0]}}},
             "skill.params.offset_m",
         ),
-        ({"skill": "move_to_pose"}, "skill"),
+        ({"skill": "move_to_pose"}, "skill_json"),
     ],
 )
 def test_bad_skills_are_rejected_with_the_field_named(
@@ -170,26 +168,30 @@ def test_bad_skills_are_rejected_with_the_field_named(
     before = settle(robot).position_m
     with robot.events() as events:
         with pytest.raises(RequestRejectedError) as rejected:
-            robot.request("skill/start", fields)
+            request = pb.SkillStartRequest(skill_json=json.dumps(fields["skill"]))
+            robot.call("skill/start", request, pb.SkillStartReply)
         wait_event(events, lambda e: e.kind == "REJECTED" and e.source == "srv/skill/start")
     assert rejected.value.field == field
     assert robot.state().mode == "hold"
     assert np.linalg.norm(robot.state().position_m - before) < 5e-4
 
 
-def test_unknown_services_and_values_are_rejected(robot: TetherClient) -> None:
+def test_unknown_services_and_values_are_rejected(robot: TetherClient, sim: SimClient) -> None:
     with pytest.raises(RequestRejectedError, match="no service"):
-        robot.request("no/such/service")
+        robot.call("no/such/service", pb.InfoRequest(), pb.InfoReply)
     with pytest.raises(RequestRejectedError) as bad_mode:
         robot.set_mode("flying")
     assert bad_mode.value.field == "mode"
     with pytest.raises(RequestRejectedError) as bad_width:
-        robot.request("gripper", {"action": "move", "width_m": 0.5})
+        robot.gripper(pb.GripperRequest(action="move", width_m=0.5))
     assert bad_width.value.field == "width_m"
+    with pytest.raises(RequestRejectedError) as not_json:
+        robot.call("skill/start", pb.SkillStartRequest(skill_json="{"), pb.SkillStartReply)
+    assert not_json.value.field == "skill_json"
     with pytest.raises(RequestRejectedError) as bad_scene:
-        robot.sim_load_scene("no_such_scene")
+        sim.load_scene("no_such_scene")
     assert bad_scene.value.field == "scene"
-    assert robot.sim_scene() == "empty"
+    assert sim.scene() == "empty"
 
 
 def test_a_flood_of_garbage_neither_stalls_the_loop_nor_floods_events(
@@ -204,8 +206,7 @@ def test_a_flood_of_garbage_neither_stalls_the_loop_nor_floods_events(
         rejected = [e for e in events.drain() if e.kind == "REJECTED"]
     assert 1 <= len(rejected) <= 40  # rate-limited per source
     _alive_and_controlling(robot, daemon)
-    stats = robot.stats()
-    assert stats["ticks"] > 0
+    assert robot.stats().ticks > 0
 
 
 STREAMER = textwrap.dedent(
@@ -259,21 +260,24 @@ def test_a_client_without_a_daemon_gets_a_clear_error() -> None:
 
 
 def test_replies_are_protobuf_even_for_a_raw_zenoh_query(client: TetherClient) -> None:
-    request = pb.Request(client="raw", payload_json="{}").SerializeToString()
+    request = pb.InfoRequest(client="raw").SerializeToString()
     replies = list(
         client.session.get(
-            client.keys.srv("info"), payload=request, encoding=encoding_of(pb.Request), timeout=5.0
+            client.keys.srv("info"),
+            payload=request,
+            encoding=encoding_of(pb.InfoRequest),
+            timeout=5.0,
         )
     )
     assert len(replies) == 1 and replies[0].ok is not None
-    assert replies[0].ok.encoding == encoding_of(pb.Reply)
-    answer = pb.Reply.FromString(replies[0].ok.payload.to_bytes())
-    assert answer.ok and "robot" in answer.payload_json
+    assert replies[0].ok.encoding == encoding_of(pb.InfoReply)
+    answer = pb.InfoReply.FromString(replies[0].ok.payload.to_bytes())
+    assert answer.robot == "panda" and answer.protocol == "tether.v1"
     assert isinstance(replies[0].ok.key_expr, zenoh.KeyExpr)
     bare = list(client.session.get(client.keys.srv("info"), timeout=5.0))  # no payload at all
-    assert len(bare) == 1 and bare[0].ok is not None
-    refusal = pb.Reply.FromString(bare[0].ok.payload.to_bytes())
-    assert not refusal.ok and refusal.error_field == "encoding"
+    assert len(bare) == 1 and bare[0].err is not None
+    assert bare[0].err.encoding == encoding_of(pb.Error)
+    assert pb.Error.FromString(bare[0].err.payload.to_bytes()).field == "encoding"
 
 
 @pytest.mark.parametrize("key", ["srv/skill/*", "srv/**", "srv/re$*", "srv"])
@@ -283,6 +287,6 @@ def test_a_wildcard_query_gets_an_error_reply(client: TetherClient, key: str) ->
     replies = list(client.session.get(f"{client.keys.prefix}/{key}", timeout=5.0))
     assert len(replies) == 1
     error = replies[0].err
-    assert error is not None and error.encoding == encoding_of(pb.Reply)
-    answer = pb.Reply.FromString(error.payload.to_bytes())
-    assert not answer.ok and answer.error_field == "key" and "not a service key" in answer.error
+    assert error is not None and error.encoding == encoding_of(pb.Error)
+    answer = pb.Error.FromString(error.payload.to_bytes())
+    assert answer.field == "key" and "not a service key" in answer.reason

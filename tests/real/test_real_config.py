@@ -78,8 +78,8 @@ def test_a_sim_configuration_needs_no_hardware_packages() -> None:
         ),
         (
             {"force_torque": {"backend": "netft", "flange_to_sensor": {"xyz": [0, 0, 0]}}},
-            "force_torque.flange_to_sensor",
-            "translation_m and rpy_rad",
+            "force_torque.flange_to_sensor.xyz",
+            "unknown key; valid: matrix, rpy_rad, translation_m",
         ),
     ],
 )

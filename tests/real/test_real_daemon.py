@@ -4,8 +4,10 @@ gripper, and reports its loop statistics. A client drives it over zenoh, as a us
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +19,7 @@ pytest.importorskip("zenoh", reason="eclipse-zenoh not installed")
 try:
     from controller.client import TetherClient
     from tests.integration.conftest import servo_to, settle, wait_for
+    from tether.cli import main
     from tether.daemon_process import DaemonProcess
 except ImportError as exc:  # the daemon lives in another part of the tree
     pytest.skip(f"the daemon is not available here ({exc})", allow_module_level=True)
@@ -26,7 +29,7 @@ HOST = "127.0.0.16"
 
 
 @pytest.fixture(scope="module")
-def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+def daemon(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     try:
         sim = standins.FrankySim(HOST)
     except standins.StandinUnavailableError as exc:
@@ -36,19 +39,24 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
         f'robot = "panda"\n[arm]\nbackend = "franka"\nrobot_ip = "{HOST}"\nrealtime = "ignore"\n'
         f'[gripper]\nbackend = "franka"\nrobot_ip = "{HOST}"\n'
     )
-    daemon = DaemonProcess(["--config", str(config), "--no-camera"])
+    process = DaemonProcess(["--config", str(config), "--no-camera"])
     try:
-        daemon.start(timeout_s=90.0)
-        with TetherClient(transport=daemon.transport, name="pytest-real") as client:
-            yield client
+        yield process.start(timeout_s=90.0)
     finally:
-        daemon.stop()
+        process.stop()
         sim.stop()
+
+
+@pytest.fixture(scope="module")
+def robot(daemon: Any) -> Iterator[Any]:
+    with TetherClient(transport=daemon.transport, name="pytest-real") as client:
+        yield client
 
 
 def test_the_daemon_connects_and_reports_the_franka_backends(robot: Any) -> None:
     info = robot.info()
-    assert "franka" in str(info)
+    assert info.backends["arm"] == "franka" and info.backends["gripper"] == "franka"
+    assert "sim/reset" not in info.services and not info.backend_info  # no sim words here
     state = robot.state()
     assert state.q.shape == (7,) and np.isfinite(state.q).all()
 
@@ -79,16 +87,37 @@ def test_the_daemon_opens_and_closes_the_gripper(robot: Any) -> None:
 
 
 def test_the_daemon_reports_its_loop_statistics(robot: Any) -> None:
-    stats = robot.stats()
-    assert stats  # the loop's own timing, as the daemon reports it
-    assert any("rate" in key or "period" in key for key in _keys(stats))
+    stats = robot.stats()  # the loop's own timing, as the daemon reports it
+    assert stats.ticks > 0 and stats.paced
+    assert stats.period_us.HasField("p99") and stats.period_us.p99 > 0
 
 
-def _keys(tree: Any, prefix: str = "") -> list[str]:
-    if isinstance(tree, dict):
-        return [
-            k
-            for key, value in tree.items()
-            for k in [prefix + key, *_keys(value, prefix + key + ".")]
-        ]
-    return []
+#: A policy learned (``tether learn``) from the seeded forceful sim demonstration on
+#: latch_lock_1: `tether demo record --scene latch_lock_1 --teacher forceful --seed 0`.
+SIM_POLICY = Path(__file__).parent / "data" / "latch_lock_1_policy.json"
+
+
+def test_a_policy_from_sim_runs_on_the_robot_and_reports_its_own_outcome(
+    robot: Any, daemon: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``tether run --connect`` to a real robot's daemon: the ECEs run on the arm (franky-sim
+    has no mechanism, so the skill ends by its own events or its timeout), the outcome is
+    the skill's, and no sim service is ever asked for (the daemon has none to answer)."""
+    robot.set_mode("hold")
+    with robot.events() as events:
+        code = main(
+            [
+                *("run", "--policy", str(SIM_POLICY), "--connect", daemon.endpoint),
+                *("--json", "--skill-timeout-s", "8", "--timeout-s", "120"),
+            ]
+        )
+        seen = events.drain()
+    printed = capsys.readouterr()
+    assert printed.out, printed.err
+    outcome = json.loads(printed.out)
+    assert outcome["status"] in ("done", "failed") and "open" not in outcome
+    assert code == (0 if outcome["status"] == "done" else 1)
+    assert outcome["succeeded"] is (outcome["status"] == "done")
+    started = [e for e in seen if e.kind == "SKILL_STARTED"]
+    assert started and started[0].details["type"] == "hybrid_automaton"
+    assert not [e for e in seen if e.kind == "REJECTED"]  # nothing it asked was refused

@@ -30,6 +30,7 @@ from drivers.errors import (
 from drivers.franka.arm import FrankaArm
 from drivers.franka.gripper import FrankaGripper
 from drivers.registry import create
+from drivers.spatial import rotation_error
 from tests.real.standins import FrankySim
 
 HOME_Q = np.array([0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, 0.785])
@@ -72,12 +73,6 @@ def arm(franky_sim: FrankySim) -> Iterator[FrankaArm]:
 def gripper(franky_sim: FrankySim) -> Iterator[FrankaGripper]:
     with FrankaGripper(robot_ip=franky_sim.host) as device:
         yield device
-
-
-def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Axis-angle (3,) of target · currentᵀ, small-angle form (vee of the skew part)."""
-    r = target @ current.T
-    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
 
 
 def impedance_torque(arm: FrankaArm, state: ArmState, target: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from controller.laws import CartesianImpedance, ImpedanceGains, ModelTerms, TeachMode
 from drivers.arm import ControlMode, TorqueCommand
@@ -105,6 +106,45 @@ def test_every_named_mechanism_compiles_closed_and_grasped(arm_in: SimArm) -> No
     # Left alone in teach mode it stays closed.
     _teach(arm_in, 0.5)
     assert arm_in.ground_truth()["is_open"] is False
+
+
+@pytest.mark.parametrize(
+    "instance", ["latch_lock_1", "chain_lock_1", "drawer_handle_1", "cabinet_door"]
+)
+def test_a_spec_s_grasp_moves_the_hand_along_the_knob_and_turns_it_about(
+    instance: str, tmp_path: Path
+) -> None:
+    """``[grasp]`` puts the hand 3 mm along the held part and 5° about it: physically, the
+    fingers closed on it there and welded, and touching nothing else."""
+    spec = load_spec(instance)
+    table = spec.source.read_text() + "\n[grasp]\nalong_m = 0.003\nabout_deg = 5.0\n"
+    if instance == "cabinet_door":
+        table = table.replace('target = "handle_drawer"', 'target = "door"')
+    path = tmp_path / f"{instance}_moved.toml"
+    path.write_text(table)
+    poses = []
+    for scene in (instance, str(path)):
+        with SimArm(world=f"grasp-{next(_worlds)}", scene=scene, pace="fast", seed=0) as arm:
+            truth = arm.ground_truth()
+            assert truth["grasped"] is True and truth["is_open"] is False
+            poses.append(arm.read_state().ee_pose)
+            model, data = arm.world.model, arm.world.data
+            mechanism = arm.world.scene.mechanism
+            assert mechanism is not None
+            hand = {model.body(b).id for b in (RigNames.HAND, *RigNames.FINGERS)}
+            held = model.body(mechanism.full(mechanism.grasp_body)).id
+            for contact in data.contact[: data.ncon]:
+                bodies = {int(model.geom_bodyid[g]) for g in (contact.geom1, contact.geom2)}
+                assert not bodies & hand or held in bodies
+            geom = model.geom(mechanism.full(mechanism.grasp_geom)).id
+            axis = data.geom_xmat[geom].reshape(3, 3)[:, 2]
+    nominal, moved = poses
+    step = moved[:3, 3] - nominal[:3, 3]
+    assert np.linalg.norm(step) == pytest.approx(0.003, abs=2e-4)
+    assert abs(float(step @ axis)) == pytest.approx(0.003, abs=2e-4)  # along the knob
+    turn = Rotation.from_matrix(moved[:3, :3] @ nominal[:3, :3].T).as_rotvec()
+    assert np.rad2deg(np.linalg.norm(turn)) == pytest.approx(5.0, abs=0.1)
+    assert abs(float(turn @ axis)) / np.linalg.norm(turn) > 0.999  # about the knob
 
 
 def _oracle_law(arm: SimArm):  # type: ignore[no-untyped-def]
@@ -235,6 +275,7 @@ def test_a_users_spec_file_is_a_scene(tmp_path: Path) -> None:
         ('type = "latch_lock"\nknob_radius = 0.05\n', "knob_radius: unknown parameter"),
         ('type = "latch_lock"\nfriction = "high"\n', "friction: 'high' is not a number"),
         ('type = "latch_lock"\n[pose]\nx_m = 2.0\n', "pose.x_m: 2 is above the maximum 0.85 m"),
+        ('type = "chain_lock"\n[grasp]\nabout_deg = 30\n', "grasp.about_deg: 30 is above"),
         ('type = "latch_lock"\ntravel_to_stop_m = 0.01\n', "travel_to_stop_m"),
         ('type = "drawer_handle"\n[lever]\ntongue_length_m = 0.02\n', "tongue_length_m: 0.02"),
         ('type = "chain_lock"\nhead_span_m = 0.009\n', "head_span_m"),

@@ -5,6 +5,7 @@ like a person unless seeded."""
 from __future__ import annotations
 
 import itertools
+import os
 from dataclasses import dataclass
 from functools import cache
 
@@ -17,6 +18,7 @@ from sim.backends.arm import SimArm
 from sim.backends.force_torque import SimForceTorque
 from sim.rig.names import RigNames
 from sim.teacher import Teacher
+from tests.sim import teacher_trials
 
 _worlds = itertools.count()
 
@@ -159,3 +161,51 @@ def test_an_unseeded_teacher_varies() -> None:
     b = demonstrate.__wrapped__("chain_lock_3", "expert", None)
     assert a.opened and b.opened
     assert len(a.times_s) != len(b.times_s) or not np.allclose(a.positions, b.positions)
+
+
+# -- the expert opens every named mechanism (issue 10) ------------------------------------
+# ``teacher_trials`` runs a demonstration as ``tether demo record`` does on the daemon's loop
+# (seeded reset, teach mode, the daemon's safety layer, the person's 0.2 s delay), in process.
+
+#: Where the expert used to give up (issue 10, ``tether demo record --seed N``): it let the
+#: lifted knob fall back down the riser while pushing it into the slot, and let the chain's
+#: knob slide back off the slit's end while pulling it out.
+GAVE_UP_BEFORE = (
+    ("latch_lock_1", 2),
+    ("latch_lock_1", 3),
+    ("latch_lock_2", 2),
+    ("chain_lock_1", 1),
+    ("chain_lock_1", 2),
+    ("chain_lock_1", 3),
+)
+#: The full check: every named mechanism, 20 seeds each, at least 19 opened. About 260
+#: demonstrations of 5-17 s of sim time each; see ``teacher_trials`` for the command.
+SWEEP_SEEDS = range(20)
+SWEEP_MIN_OPENED = 19
+SWEEP = os.environ.get("TETHER_TEACHER_SWEEP", "") not in ("", "0")
+JOBS = int(os.environ.get("TETHER_TEACHER_JOBS", "2"))
+
+
+def _failures(trials: list[teacher_trials.Trial]) -> list[str]:
+    return [
+        f"{t.scene} seed {t.seed}: gave up in {t.gave_up_in()} {t.safety_stops or ''}".strip()
+        for t in trials
+        if not t.ok
+    ]
+
+
+def test_the_expert_opens_every_type_and_where_it_used_to_give_up() -> None:
+    """One seed of every named mechanism, and the seeds of the issue (in two processes)."""
+    work = [(scene, "expert", 0) for scene in teacher_trials.SCENES]
+    work += [(scene, "expert", seed) for scene, seed in GAVE_UP_BEFORE]
+    trials = teacher_trials.run_work(work, jobs=JOBS)
+    assert not _failures(trials)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SWEEP, reason="the 20-seed sweep runs with TETHER_TEACHER_SWEEP=1")
+@pytest.mark.parametrize("scene", teacher_trials.SCENES)
+def test_the_expert_opens_each_named_mechanism_in_19_of_20_seeds(scene: str) -> None:
+    trials = teacher_trials.run_trials([scene], "expert", SWEEP_SEEDS, jobs=JOBS)
+    failed = _failures(trials)
+    assert len(trials) - len(failed) >= SWEEP_MIN_OPENED, failed

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from drivers.arm import ControlMode, JointVelocityCommand
-from drivers.simulation import SimulationControl
 from sim.backends.arm import SimArm
 from sim.backends.force_torque import SimForceTorque
+from sim.control import SimulationControl
 
 
 def test_reset_restores_the_initial_state_and_reseeds() -> None:

@@ -16,6 +16,7 @@ import numpy as np
 
 from controller.client import TetherClient
 from controller.protocol import tether_pb2 as pb
+from controller.protocol.codec import message_dict
 from controller.streams import Stream
 from tether.daemon_process import DaemonProcess
 
@@ -45,7 +46,7 @@ def run_latency_bench(seconds: float = 5.0, twist_rate_hz: float = 250.0) -> dic
                     latencies.extend(stream.drain())
                     time.sleep(max(0.0, next_send - time.perf_counter()))
             latencies.extend(stream.drain())
-            report = client.stats()
+            report = message_dict(client.stats())
             stream.close()
     state = np.array(latencies)
     command = report["command_latency_us"]

@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from controller.client import TetherClient
+from controller.protocol.codec import message_dict
 from tether.daemon_process import DaemonProcess
 
 
@@ -91,7 +92,7 @@ def run_loop_bench(
                     time.sleep(min(1.0, seconds - (time.monotonic() - began)))
                     timeline.append(round(_proc_memory_mb(daemon.pid)[0], 1))
                 elapsed = time.monotonic() - began
-                report = client.stats()
+                report = message_dict(client.stats())
                 received = states.received - received0
                 states.close()
                 recording = client.stop_recording(path.name) if record else None
@@ -120,8 +121,8 @@ def run_loop_bench(
         "recorder": None
         if recording is None
         else {
-            "messages": recording["messages"],
-            "dropped": recording["dropped"],
+            "messages": recording.messages,
+            "dropped": recording.dropped,
             "file_mb": round(file_mb, 2),
         },
         "camera": camera,
@@ -130,5 +131,5 @@ def run_loop_bench(
         "daemon_start_s": round(daemon.start_s, 2),
         "host_floor": floor,
         "host": {"cpus": os.cpu_count(), "load_1min": round(os.getloadavg()[0], 2)},
-        "daemon_threads": len(info["threads"]),
+        "daemon_threads": len(info.threads),
     }

@@ -2,6 +2,32 @@
 
 from types import ModuleType
 
-from tether.commands import bench, controller, demo, experiment, learn, record, run, scenes
+from tether.commands import (
+    augment,
+    bench,
+    certs,
+    controller,
+    demo,
+    experiment,
+    learn,
+    operator,
+    record,
+    run,
+    scenes,
+    teach,
+)
 
-COMMANDS: tuple[ModuleType, ...] = (demo, controller, record, learn, run, experiment, scenes, bench)
+COMMANDS: tuple[ModuleType, ...] = (
+    demo,
+    controller,
+    teach,
+    record,
+    learn,
+    augment,
+    run,
+    operator,
+    experiment,
+    scenes,
+    bench,
+    certs,
+)

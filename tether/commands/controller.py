@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from tether.commands.connection import add_tls_arguments
 
 if TYPE_CHECKING:
     from controller.daemon.config import DaemonConfig
@@ -31,34 +34,38 @@ def add_transport_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="discover peers by UDP multicast (default: as --zenoh-config says, else off)",
     )
+    add_tls_arguments(parser)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("controller", help="run the controller daemon (1 kHz loop over zenoh)")
-    parser.add_argument("--backend", default="sim", help="device backend by name (default: sim)")
+    parser.add_argument("--backend", help="device backend by name (default: sim)")
     parser.add_argument(
         "--config",
         type=Path,
-        metavar="ROBOT_TOML",
-        help="hardware config naming a backend per device",
+        metavar="TOML",
+        help="the daemon's config file: devices (a robot.toml), safety, loop, recording, "
+        "transport (controller/daemon/config_file.py); these flags win over it",
     )
-    parser.add_argument("--scene", default="empty", help="sim scene name or spec file")
-    parser.add_argument("--pace", choices=["realtime", "fast"], default="realtime")
-    parser.add_argument("--seed", type=int, default=0, help="sim seed")
+    backend = parser.add_argument_group(
+        "backend options", "handed to the backend's plug-in; the sim's are these four"
+    )
+    backend.add_argument("--scene", help="sim: scene name or spec file (default: empty)")
+    backend.add_argument("--pace", choices=["realtime", "fast"], help="sim (default: realtime)")
+    backend.add_argument("--seed", type=int, help="sim: seed of every noise source (default: 0)")
+    backend.add_argument("--camera-hz", type=float, help="sim camera rate [Hz] (default: 15)")
+    backend.add_argument(
+        "--option", action="append", metavar="KEY=VALUE", help="any backend option (repeatable)"
+    )
     parser.add_argument("--robot", default=None, help="robot name in keys tether/<robot>/ (panda)")
     parser.add_argument("--no-camera", action="store_true", help="do not open the camera")
-    parser.add_argument("--camera-hz", type=float, default=15.0, help="sim camera rate [Hz]")
-    parser.add_argument(
-        "--state-decimation", type=int, default=1, help="publish state every n ticks"
-    )
-    parser.add_argument(
-        "--wrench-decimation", type=int, default=1, help="publish every n-th F/T sample"
-    )
-    parser.add_argument("--max-force-n", type=float, default=40.0, help="contact force limit [N]")
+    parser.add_argument("--state-decimation", type=int, help="publish state every n ticks (1)")
+    parser.add_argument("--wrench-decimation", type=int, help="publish every n-th F/T sample (1)")
+    parser.add_argument("--max-force-n", type=float, help="contact force limit [N] (40)")
     parser.add_argument(
         "--workspace", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", help="TCP workspace box [m]"
     )
-    parser.add_argument("--deadline-ms", type=float, default=100.0, help="default twist deadline")
+    parser.add_argument("--deadline-ms", type=float, help="default twist deadline [ms] (100)")
     parser.add_argument(
         "--record-dir",
         type=Path,
@@ -67,67 +74,55 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(default: ~/.local/share/tether/recordings)",
     )
     parser.add_argument(
-        "--realtime-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: off)"
+        "--realtime-priority", type=int, help="SCHED_FIFO priority of the loop (0: off)"
     )
     parser.add_argument(
         "--switch-interval-us",
         type=float,
-        default=200.0,
-        help="interpreter switch interval while the loop runs [µs]",
+        help="interpreter switch interval while the loop runs [µs] (200)",
     )
     add_transport_arguments(parser)
     parser.set_defaults(run=run)
 
 
 def build_config(args: argparse.Namespace) -> DaemonConfig:
-    from dataclasses import replace
+    """The daemon's settings: these flags over the ``--config`` file over the defaults."""
+    from controller.daemon.config_file import Overrides, build_daemon_config, load_daemon_file
 
-    from controller.daemon.config import DaemonConfig, DeviceChoice
-    from controller.daemon.safety import SafetyConfig, WorkspaceBox
-    from controller.transport import TransportConfig
-
-    defaults = SafetyConfig()
-    safety = replace(
-        defaults,
-        max_force_n=args.max_force_n,
-        workspace=WorkspaceBox.parse(args.workspace) if args.workspace else defaults.workspace,
-    )
-    if args.config is not None and not args.config.is_file():
-        raise ValueError(f"--config: {args.config} is not a file")
-    devices = DeviceChoice(
+    file = load_daemon_file(args.config) if args.config is not None else None
+    overrides = Overrides(
+        robot=args.robot,
         backend=args.backend,
-        scene=args.scene,
-        pace=args.pace,
-        seed=args.seed,
-        hardware_config=args.config,
-        camera=not args.no_camera,
-        camera_hz=args.camera_hz,
-    )
-    return DaemonConfig(
-        robot=args.robot or _configured_robot(args.config) or "panda",
-        devices=devices,
-        transport=TransportConfig.from_args(
-            args.zenoh_config, args.listen, args.connect, args.multicast_scouting
-        ),
-        safety=safety,
+        options=backend_options(args),
+        camera=False if args.no_camera else None,
+        max_force_n=args.max_force_n,
+        workspace=args.workspace,
         state_decimation=args.state_decimation,
         wrench_decimation=args.wrench_decimation,
-        default_deadline_s=args.deadline_ms * 1e-3,
-        **({} if args.record_dir is None else {"record_dir": args.record_dir.resolve()}),
+        default_deadline_ms=args.deadline_ms,
         realtime_priority=args.realtime_priority,
-        switch_interval_s=args.switch_interval_us * 1e-6,
+        switch_interval_us=args.switch_interval_us,
+        record_dir=args.record_dir,
+        zenoh_config=args.zenoh_config,
+        listen=args.listen or (),
+        connect=args.connect or (),
+        multicast_scouting=args.multicast_scouting,
+        tls=args.tls,
+        lab=args.lab,
     )
+    return build_daemon_config(file, overrides, default_backend="sim")
 
 
-def _configured_robot(path: Path | None) -> str | None:
-    """The ``robot`` a robot.toml names (drivers.config, when this checkout has it)."""
-    if path is None:
-        return None
-    try:
-        from drivers.config import load_hardware_config
-    except ImportError:
-        return None
-    return str(load_hardware_config(path, validate=False).robot)
+def backend_options(args: argparse.Namespace) -> dict[str, str | int | float]:
+    """The backend options the command line gives: the sim's flags, then ``--option``s."""
+    named = {"scene": args.scene, "pace": args.pace, "seed": args.seed, "camera_hz": args.camera_hz}
+    options: dict[str, str | int | float] = {k: v for k, v in named.items() if v is not None}
+    for item in args.option or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--option: {item!r} is not KEY=VALUE")
+        options[key] = value
+    return options
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,11 +131,11 @@ def run(args: argparse.Namespace) -> int:
     from drivers.errors import DriverError
 
     config = build_config(args)
-
-    def log(line: str) -> None:
-        print(f"tether controller: {line}", file=sys.stderr, flush=True)
-
-    daemon = Daemon(config, log)
+    logging.basicConfig(
+        level=logging.INFO, format="tether controller: %(message)s", stream=sys.stderr
+    )
+    log = logging.getLogger("tether.controller")
+    daemon = Daemon(config)
     try:
         daemon.start()
     except DriverError as exc:
@@ -148,20 +143,15 @@ def run(args: argparse.Namespace) -> int:
         return 2
     info = daemon.info()
     where = config.transport.where("daemon")
+    backend = "".join(f"{k} {v}, " for k, v in sorted(info.backend_info.items()))
     print(
         f"{READY_LINE} in {time.perf_counter() - began:.2f} s: robot {config.robot}, "
-        f"backends {info['backends']}, "
-        + (
-            f"scene {info['simulation']['scene']}, pace {config.devices.pace}, "
-            if info["simulation"]
-            else ""
-        )
-        + f"listening on {where}",
+        f"backends {dict(info.backends)}, {backend}listening on {where}",
         flush=True,
     )
     try:
         daemon.run()
     finally:
         daemon.close()
-        log("stopped: robot held, recordings closed, devices released")
+        log.info("stopped: robot held, recordings closed, devices released")
     return 0

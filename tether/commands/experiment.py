@@ -1,5 +1,8 @@
 """``tether experiment NAME``: reproduce one of the papers' tables in sim, print ours beside
-the paper's, and save JSON (with every trial) and a PNG."""
+the paper's, and save JSON (with every trial) and a PNG.
+
+``ral-*`` are the RA-L paper's tables (``experiments/ral.py``); ``aug-*`` the augmentation
+paper's opening experiments (``experiments/aug.py``)."""
 
 from __future__ import annotations
 
@@ -9,7 +12,15 @@ from pathlib import Path
 
 #: The papers' trials per table cell. The cabinet's 15 trials per compartment are spread over
 #: three grasp locations (RA-L Sec. VII-E), so 5 per cell.
-PAPER_TRIALS = {"ral-transfer": 10, "ral-orientation": 10, "ral-cabinet": 5, "ral-geometric": 10}
+PAPER_TRIALS = {
+    "ral-transfer": 10,
+    "ral-orientation": 10,
+    "ral-cabinet": 5,
+    "ral-geometric": 10,
+    "aug-open": 10,
+    "aug-drawer": 10,
+    "aug-chain": 10,
+}
 NAMES = tuple(PAPER_TRIALS)
 
 
@@ -31,6 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.aug import EXPERIMENTS as AUG
     from experiments.ral import EXPERIMENTS, ExperimentConfig
 
     trials = PAPER_TRIALS[args.name] if args.trials is None else args.trials
@@ -39,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.jobs <= 64:
         raise ValueError(f"--jobs: {args.jobs} outside [1, 64]")
     config = ExperimentConfig(trials, args.jobs, args.seed, args.out_dir)
-    result = EXPERIMENTS[args.name](config)
+    result = {**EXPERIMENTS, **AUG}[args.name](config)
     json_path, png_path = result.save(args.out_dir)
     if args.json:
         print(json.dumps(result.to_json()))

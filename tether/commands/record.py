@@ -19,6 +19,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 from types import FrameType
@@ -87,9 +88,11 @@ def _offer_to(
 
 def run(args: argparse.Namespace) -> int:
     from controller.client import TetherClient
+    from controller.protocol.codec import message_dict
     from controller.protocol.topics import resolve_topics
     from controller.protocol.wire import encoding_of
     from controller.transport import TransportConfig
+    from tether.commands.connection import tls_settings
 
     if args.out is None:
         raise ValueError("--out: required (the MCAP file to write)")
@@ -100,8 +103,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out: {out} must end in .mcap")
     if out.exists() and not args.overwrite:
         raise ValueError(f"--out: {out} exists; pass --overwrite to replace it")
-    transport = TransportConfig.from_args(
-        args.zenoh_config, args.listen, args.connect, args.multicast_scouting
+    transport = replace(
+        TransportConfig.from_args(
+            args.zenoh_config, args.listen, args.connect, args.multicast_scouting
+        ),
+        tls=tls_settings(args),
     )
     with TetherClient(args.robot, transport, name=None) as client:
         channels = resolve_topics(client.keys, args.topics)
@@ -114,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
             )
             print(f"recording on the daemon to {name}", flush=True)
             _wait(args.seconds)
-            summary = client.stop_recording(name)
+            summary = message_dict(client.stop_recording(name))
             client.fetch_recording(name, out)
             summary["path"] = str(out)
         else:

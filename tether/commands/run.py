@@ -1,9 +1,13 @@
-"""``tether run --policy policy.json --scene latch_lock_3``: run a policy through the daemon.
+"""``tether run --policy policy.json [--scene latch_lock_3] [--connect ENDPOINT]``: run a
+policy through the daemon.
 
-Starts a sim daemon for the scene (or uses a running one with ``--connect``), uploads the
-policy as a hybrid-automaton skill, follows its events, and prints the outcome. In sim it
-also reports whether the mechanism ended open (from the simulator's ground truth, which
-the policy never sees).
+Without ``--connect`` it starts a sim daemon for the scene; with it, it uses the daemon there,
+a real robot's or a sim's (``--scene`` then loads a scene, which only a sim can). It uploads the
+policy as a hybrid-automaton skill, follows its events, and reports the skill's own outcome
+(done or failed, which ECE ended how), which is what a real robot knows. Where the backend
+offers ground truth (the sim), it adds whether the mechanism ended open, which the policy
+never sees. The exit status follows the outcome: 0 when the skill was done (and, with ground
+truth, the mechanism opened), 1 otherwise, with or without ``--json``.
 """
 
 from __future__ import annotations
@@ -13,17 +17,38 @@ import json
 from pathlib import Path
 from typing import Any
 
+from tether.commands.connection import add_tls_arguments
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("run", help="run a policy through the daemon and print the outcome")
     parser.add_argument("--policy", type=Path, required=True, help="policy JSON (tether learn)")
-    parser.add_argument("--scene", default="latch_lock_1", help="sim scene name or spec file")
-    parser.add_argument("--seed", type=int, default=0, help="sim and PFO seed")
+    parser.add_argument(
+        "--scene",
+        help="sim scene name or spec file (default latch_lock_1 without --connect; with it, "
+        "load this scene into the sim daemon there)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="PFO seed (and the sim's)")
     parser.add_argument("--pace", choices=["realtime", "fast"], default="fast")
+    parser.add_argument(
+        "--max-force-n",
+        type=float,
+        default=40.0,
+        help="the sim daemon's contact-force limit [N] (without --connect)",
+    )
     parser.add_argument(
         "--connect", metavar="ENDPOINT", help="use the daemon at this zenoh endpoint"
     )
-    parser.add_argument("--timeout-s", type=float, default=120.0, help="wall-clock limit [s]")
+    add_tls_arguments(parser)
+    parser.add_argument(
+        "--skill-timeout-s",
+        type=float,
+        default=90.0,
+        help="the skill fails after this long on the robot's clock [s]",
+    )
+    parser.add_argument(
+        "--timeout-s", type=float, default=300.0, help="give up waiting after this long [s]"
+    )
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     parser.add_argument(
         "--plot-particles",
@@ -35,13 +60,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run_policy(
-    client: Any, policy_doc: dict[str, Any], seed: int, timeout_s: float
+    client: Any,
+    policy_doc: dict[str, Any],
+    seed: int,
+    timeout_s: float,
+    skill_timeout_s: float = 90.0,
 ) -> dict[str, Any]:
     """Run a policy document on the daemon behind ``client``; the outcome as a dict."""
     spec = {
         "type": "hybrid_automaton",
         "id": f"policy-{seed}",
-        "timeout_s": 90.0,
+        "timeout_s": skill_timeout_s,
         "params": {**policy_doc, "seed": seed},
     }
     result = client.run_skill(spec, timeout_s=timeout_s, check=False)
@@ -72,43 +101,52 @@ def plot_particle_snapshots(
 
 
 def run(args: argparse.Namespace) -> int:
-    from controller.client import TetherClient
-    from controller.transport import TransportConfig
+    from controller.protocol.codec import message_dict
     from learning.policy import load_policy
-    from tether.daemon_process import DaemonProcess
+    from sim.plugin.client import SimClient
+    from tether.commands.connection import daemon_client
 
     policy = load_policy(args.policy)  # checks the file before anything starts
-    daemon = None
-    if args.connect is None:
-        daemon = DaemonProcess(
-            ["--scene", args.scene, "--pace", args.pace, "--seed", str(args.seed), "--no-camera"]
-        ).start()
-        transport = daemon.transport
-    else:
-        transport = TransportConfig(connect=(args.connect,))
-    try:
-        with TetherClient(transport=transport) as client:
-            if args.connect is not None:
-                client.sim_load_scene(args.scene, seed=args.seed)
-            outcome = run_policy(client, policy.to_json(), args.seed, args.timeout_s)
-            truth = client.sim_ground_truth()
-            outcome["scene"] = args.scene
-            outcome["open"] = truth.get("is_open")
-            outcome["ground_truth"] = truth
-    finally:
-        if daemon is not None:
-            daemon.stop()
+    scene = args.scene
+    own = [
+        *("--scene", scene or "latch_lock_1", "--pace", args.pace, "--seed", str(args.seed)),
+        *("--max-force-n", f"{args.max_force_n:g}", "--no-camera"),
+    ]
+    with daemon_client(args, own) as client:
+        sim = SimClient(client)
+        has_truth = sim.available()
+        if args.connect is not None and scene is not None:
+            if not has_truth:
+                raise ValueError(
+                    f"--scene: the daemon at {args.connect} runs no sim (its backends: "
+                    f"{dict(client.info().backends)}); leave --scene out to run on its robot"
+                )
+            sim.load_scene(scene, seed=args.seed)
+        outcome = run_policy(
+            client, policy.to_json(), args.seed, args.timeout_s, args.skill_timeout_s
+        )
+        if has_truth:
+            truth = sim.ground_truth()
+            outcome["scene"] = truth.scene
+            outcome["open"] = truth.is_open
+            outcome["ground_truth"] = message_dict(truth)
+    outcome["succeeded"] = outcome["status"] == "done" and outcome.get("open") is not False
     snapshots = outcome.pop("snapshots", [])  # bulky: a plot, not part of the printed outcome
     if args.plot_particles is not None:
-        plot_particle_snapshots(snapshots, args.plot_particles, f"{args.policy} on {args.scene}")
+        plot_particle_snapshots(snapshots, args.plot_particles, f"{args.policy}")
+    _print_outcome(outcome, args)
+    return 0 if outcome["succeeded"] else 1
+
+
+def _print_outcome(outcome: dict[str, Any], args: argparse.Namespace) -> None:
     if args.json:
         print(json.dumps(outcome))
-        return 0
+        return
     message = f": {outcome['message']}" if outcome["message"] else ""
-    print(f"{args.scene}: skill {outcome['status']}{message}")
+    print(f"{outcome.get('scene', 'robot')}: skill {outcome['status']}{message}")
     for event in outcome.get("events", []):
         print(f"  ECE {event['ece']} ended by {event['event']} contact at {event['time_s']:.2f} s")
-    print(f"mechanism open: {outcome['open']}")
+    if "open" in outcome:
+        print(f"mechanism open: {outcome['open']} (the simulator's ground truth)")
     if args.plot_particles is not None:
         print(f"wrote {args.plot_particles}")
-    return 0 if outcome["open"] else 1

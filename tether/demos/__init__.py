@@ -1,1 +1,2 @@
-"""Kinesthetic demonstrations: recording them from the sim teacher, and showing them."""
+"""Kinesthetic demonstrations: a person's (``teach``) and the sim teacher's (``record``),
+and showing them."""

@@ -22,19 +22,11 @@ import mujoco
 
 from controller.client import TetherClient
 from sim.mechanisms import load_spec
+from sim.plugin.client import SimClient
 from tether import __version__
 from tether.daemon_process import DaemonProcess
+from tether.demos.recording import METADATA, TOPICS
 
-METADATA = "tether.demo"
-#: Topics of a demonstration, relative to tether/<robot>/.
-TOPICS = (
-    "state",
-    "wrench",
-    "events",
-    "camera/wrist/color",
-    "camera/wrist/depth",
-    "camera/wrist/info",
-)
 #: 1 kHz loop -> 100 Hz state and wrench (RA-L Sec. IV); wrist frames at 5 Hz. The forceful
 #: demonstrator snaps the pin into the slot's end like a person does (impacts of 50–150 N
 #: for a few ms): the daemon's 40 N stop would end the demonstration, so while a person
@@ -104,9 +96,10 @@ def record_demo(
         own = None
     demo_client = own or client
     assert demo_client is not None
+    sim = SimClient(demo_client)
     try:
         if daemon is None:
-            demo_client.sim_load_scene(str(scene), seed=seed)
+            sim.load_scene(str(scene), seed=seed)
         meta = {
             "scene": str(scene),
             "teacher": teacher,
@@ -118,22 +111,22 @@ def record_demo(
             "mujoco_version": mujoco.__version__,
             "python_version": platform.python_version(),
         }
-        started = demo_client.sim_demonstrate(teacher, out.name, seed, TOPICS, overwrite=True)
-        done_at = _wait_for_the_demonstrator(demo_client, max_duration_s, progress)
+        started = sim.demonstrate(teacher, out.name, seed, TOPICS, overwrite=True)
+        done_at = _wait_for_the_demonstrator(sim, max_duration_s, progress)
         # End on the device clock, a fixed tail after the demonstrator let go or gave up:
         # a seeded recording then holds the very same samples every time.
         duration = done_at + TAIL_S
-        truth = demo_client.sim_ground_truth()
-        opened = bool(truth.get("is_open", False))
+        truth = sim.ground_truth()
+        opened = truth.is_open
         meta |= {
             "opened": str(opened).lower(),
             "duration_s": f"{duration:.3f}",
-            "mechanism": str(truth.get("type", "")),
+            "mechanism": truth.type,
         }
-        summary = demo_client.stop_recording(started["name"], {METADATA: meta}, at_time_s=duration)
+        summary = demo_client.stop_recording(started.name, {METADATA: meta}, at_time_s=duration)
         demo_client.set_mode("hold")
-        if not _same_file(Path(started["path"]), out):
-            demo_client.fetch_recording(started["name"], out)
+        if not _same_file(Path(started.path), out):
+            demo_client.fetch_recording(started.name, out)
     finally:
         if own is not None:
             own.close()
@@ -146,27 +139,27 @@ def record_demo(
         seed,
         opened,
         duration,
-        dict(summary["counts"]),
+        dict(summary.counts),
         time.perf_counter() - began,
     )
 
 
 def _wait_for_the_demonstrator(
-    client: TetherClient, max_duration_s: float, progress: Callable[[str], None] | None
+    sim: SimClient, max_duration_s: float, progress: Callable[[str], None] | None
 ) -> float:
     """The device time [s] at which the demonstrator was done (or gave up, or ran out of
     ``max_duration_s``), telling ``progress`` its phases."""
     told = 0
     while True:
-        status = client.sim_demonstrator()
-        events = status.get("events", [])
+        status = sim.demonstrator()
+        events = status.events
         for event in events[told:]:
             if progress is not None:
-                progress(f"{float(event['time_s']):6.2f} s  {event['message']}")
+                progress(f"{event.time_s:6.2f} s  {event.message}")
         told = len(events)
-        if status.get("done") and events:
-            return float(events[-1]["time_s"])  # the demonstrator's last word
-        now = _sim_time(client)
+        if status.done and events:
+            return events[-1].time_s  # the demonstrator's last word
+        now = _sim_time(sim.client)
         if now > max_duration_s:
             return now
         time.sleep(0.02)

@@ -5,8 +5,9 @@ A client uploads a skill as plain JSON::
     {"type": "move_to_pose", "id": "reach-1", "timeout_s": 20, "max_force_n": 30,
      "params": {"position_m": [0.45, 0.0, 0.30], "max_speed_m_per_s": 0.1}}
 
-The daemon builds it (``registry.build_skill``: the type's ``from_params`` checks every field
-and raises SkillSpecError naming a bad one, so nothing is started), then calls ``start`` once
+The daemon builds it (``registry.build_skill``: the type's ``from_params`` checks every field,
+usually against a pydantic model with ``drivers.schema.validate``, and raises SkillSpecError
+naming a bad one, so nothing is started), then calls ``start`` once
 on the loop thread and ``step`` once per tick until the skill reports DONE or FAILED, is
 aborted, times out, or a safety stop ends it. Each ``step`` gets the robot as the loop sees it
 (``SkillInput``) and returns a command plus its status, events and, at the end, a result.
@@ -38,15 +39,11 @@ from numpy.typing import NDArray
 
 from controller.laws import ImpedanceGains, ModelTerms
 from drivers.arm import ArmState
+from drivers.spec_error import SpecError
 
 
-class SkillSpecError(ValueError):
+class SkillSpecError(SpecError):
     """A skill description is wrong; ``field`` names the offending part (``params.offset_m``)."""
-
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 class SkillStatus(StrEnum):

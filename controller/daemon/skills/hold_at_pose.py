@@ -4,19 +4,19 @@ The pose (the pose keys of ``skills.params``; default: where the robot is at the
 be near the start (``MAX_JUMP_M``, ``MAX_JUMP_RAD``): a hold never jumps. Use ``move_to_pose``
 to get somewhere first.
 
-Params::
+Params (``HoldAtPoseParams``): the pose and gain keys of ``skills.params`` and::
 
     duration_s        DONE after this long (default: hold until aborted or timed out)
     max_deviation_m   FAIL when pushed farther than this from the pose (default: never)
-    stiffness_n_per_m, rotational_stiffness_nm_per_rad, damping_ratio   impedance gains
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import Field
 
 from controller.daemon.skills import params as p
 from controller.daemon.skills.base import (
@@ -30,26 +30,34 @@ from controller.daemon.skills.base import (
     SkillStatus,
 )
 from controller.laws.pose_error import rotation_error
+from drivers.schema import Finite, limits, validate
 
 #: Farthest a hold target may be from the start pose [m], [rad].
 MAX_JUMP_M = 0.03
 MAX_JUMP_RAD = 0.2
 
 
+class HoldAtPoseParams(p.PoseParams, p.GainParams):
+    duration_s: Annotated[Finite, limits(0.0, 24 * 3600.0, "s")] | None = Field(
+        None, description="DONE after this long; default: until aborted or timed out"
+    )
+    max_deviation_m: Annotated[Finite, limits(1e-4, 1.0, "m")] | None = Field(
+        None, description="FAIL when pushed farther than this from the pose"
+    )
+
+
 class HoldAtPose(Skill):
     type_name = "hold_at_pose"
-    KEYS = p.POSE_KEYS | p.GAIN_KEYS | {"duration_s", "max_deviation_m"}
 
-    def __init__(self, params: Mapping[str, Any]) -> None:
-        self.pose = p.PoseSpec.parse(params)
-        self.duration = p.number(params, "duration_s", 0.0, 24 * 3600.0, None)
-        self.max_deviation = p.number(params, "max_deviation_m", 1e-4, 1.0, None)
-        self.gains = p.gains(params)
+    def __init__(self, params: HoldAtPoseParams) -> None:
+        self.pose = p.PoseSpec.of(params)
+        self.duration = params.duration_s
+        self.max_deviation = params.max_deviation_m
+        self.gains = params.gains()
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], build: SkillBuilder) -> Skill:
-        p.check_keys(params, cls.KEYS)
-        return cls(params)
+        return cls(validate(HoldAtPoseParams, params, SkillSpecError))
 
     def start(self, first: SkillInput, limits: SkillLimits) -> None:
         start = first.state.ee_pose

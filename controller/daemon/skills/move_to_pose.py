@@ -8,7 +8,7 @@ tolerance of the target and nearly still; it FAILS if the tracking error grows p
 ``max_tracking_error_m`` (the motion is blocked) or the end effector does not settle within
 ``settle_time_s`` after the profile.
 
-Params: the pose keys of ``skills.params`` and::
+Params (``MoveToPoseParams``): the pose and gain keys of ``skills.params`` and::
 
     max_speed_m_per_s            peak linear speed (default 0.1)
     max_angular_speed_rad_per_s  peak angular speed (default 0.5)
@@ -16,14 +16,13 @@ Params: the pose keys of ``skills.params`` and::
     rotation_tolerance_rad       default 0.02
     settle_time_s                default 2.0
     max_tracking_error_m         default 0.05
-    stiffness_n_per_m, rotational_stiffness_nm_per_rad, damping_ratio   impedance gains
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +39,8 @@ from controller.daemon.skills.base import (
     SkillStatus,
 )
 from controller.laws.pose_error import rotation_error
+from drivers.schema import Finite, limits, validate
+from drivers.spatial import so3_exp
 
 #: End-effector speed [m/s] below which a finished move counts as settled.
 SETTLED_SPEED_M_PER_S = 0.01
@@ -54,35 +55,33 @@ def min_jerk(tau: float) -> tuple[float, float]:
     return t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2)
 
 
+class MoveToPoseParams(p.PoseParams, p.GainParams):
+    max_speed_m_per_s: Annotated[Finite, limits(1e-4, 2.0, "m/s", "peak linear speed")] = 0.1
+    max_angular_speed_rad_per_s: Annotated[
+        Finite, limits(1e-4, 3.0, "rad/s", "peak angular speed")
+    ] = 0.5
+    position_tolerance_m: Annotated[Finite, limits(1e-5, 0.1, "m")] = 0.002
+    rotation_tolerance_rad: Annotated[Finite, limits(1e-4, 1.0, "rad")] = 0.02
+    settle_time_s: Annotated[Finite, limits(0.0, 60.0, "s", "to settle after the profile")] = 2.0
+    max_tracking_error_m: Annotated[Finite, limits(1e-3, 1.0, "m", "FAIL beyond it")] = 0.05
+
+
 class MoveToPose(Skill):
     type_name = "move_to_pose"
-    KEYS = (
-        p.POSE_KEYS
-        | p.GAIN_KEYS
-        | {
-            "max_speed_m_per_s",
-            "max_angular_speed_rad_per_s",
-            "position_tolerance_m",
-            "rotation_tolerance_rad",
-            "settle_time_s",
-            "max_tracking_error_m",
-        }
-    )
 
-    def __init__(self, params: Mapping[str, Any]) -> None:
-        self.pose = p.PoseSpec.parse(params)
-        self.max_speed = p.number(params, "max_speed_m_per_s", 1e-4, 2.0, 0.1)
-        self.max_angular_speed = p.number(params, "max_angular_speed_rad_per_s", 1e-4, 3.0, 0.5)
-        self.position_tolerance = p.number(params, "position_tolerance_m", 1e-5, 0.1, 0.002)
-        self.rotation_tolerance = p.number(params, "rotation_tolerance_rad", 1e-4, 1.0, 0.02)
-        self.settle_time = p.number(params, "settle_time_s", 0.0, 60.0, 2.0)
-        self.max_tracking_error = p.number(params, "max_tracking_error_m", 1e-3, 1.0, 0.05)
-        self.gains = p.gains(params)
+    def __init__(self, params: MoveToPoseParams) -> None:
+        self.pose = p.PoseSpec.of(params)
+        self.max_speed = params.max_speed_m_per_s
+        self.max_angular_speed = params.max_angular_speed_rad_per_s
+        self.position_tolerance = params.position_tolerance_m
+        self.rotation_tolerance = params.rotation_tolerance_rad
+        self.settle_time = params.settle_time_s
+        self.max_tracking_error = params.max_tracking_error_m
+        self.gains = params.gains()
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], build: SkillBuilder) -> Skill:
-        p.check_keys(params, cls.KEYS)
-        return cls(params)
+        return cls(validate(MoveToPoseParams, params, SkillSpecError))
 
     def start(self, first: SkillInput, limits: SkillLimits) -> None:
         start = first.state.ee_pose
@@ -121,7 +120,7 @@ class MoveToPose(Skill):
         s, ds = min_jerk(tick.time_s / self.duration)
         ref = self.reference
         ref[:3, 3] = self.start_position + s * self.delta
-        ref[:3, :3] = p.rotvec_matrix(s * self.rotvec) @ self.start_rotation
+        ref[:3, :3] = so3_exp(s * self.rotvec) @ self.start_rotation
         rate = ds / self.duration
         self.twist[:3] = rate * self.delta
         self.twist[3:] = rate * self.rotvec

@@ -3,7 +3,7 @@
 Built-in skills are listed here; others (the RA-L ECE and hybrid automaton skills, a user's
 own) register through the entry-point group ``tether.skill`` or ``register_skill``.
 
-A skill description (JSON object) has the fields::
+A skill description (JSON object, ``SkillDescription``) has the fields::
 
     type        registered name (required)
     id          the client's name for this run; the daemon makes one up if absent
@@ -17,14 +17,15 @@ from __future__ import annotations
 import functools
 import importlib
 import itertools
-import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import Any
+from typing import Annotated, Any, ClassVar, cast
+
+from pydantic import Field
 
 from controller.daemon.skills.base import Skill, SkillSpecError
+from drivers.schema import Finite, Model, Text, limits, validate
 
 BUILTIN_SKILLS: dict[str, str] = {
     "hold_at_pose": "controller.daemon.skills.hold_at_pose:HoldAtPose",
@@ -38,8 +39,6 @@ DEFAULT_TIMEOUT_S = 60.0
 MAX_TIMEOUT_S = 24 * 3600.0
 #: How deeply composite skills may nest.
 MAX_DEPTH = 8
-_ID = re.compile(r"^[A-Za-z0-9_.:-]{1,64}$")
-_SPEC_FIELDS = {"type", "id", "timeout_s", "max_force_n", "params"}
 _registered: dict[str, type[Skill]] = {}
 _counter = itertools.count(1)
 
@@ -84,6 +83,30 @@ def skill_class(name: str) -> type[Skill]:
     return cls
 
 
+_TYPE = Field(description='a skill type, e.g. "move_to_pose"')
+
+
+class SkillDescription(Model):
+    """What a client uploads to run a skill."""
+
+    key_noun: ClassVar[str] = "field"
+
+    type: Text = _TYPE
+    id: Annotated[Text, Field(pattern=r"^[A-Za-z0-9_.:-]{1,64}$")] | None = None
+    timeout_s: Annotated[Finite, limits(0.001, MAX_TIMEOUT_S, "s")] = DEFAULT_TIMEOUT_S
+    max_force_n: Annotated[Finite, limits(0.0, 1e4, "N")] | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
+class ChildSkill(Model):
+    """A skill inside a composite skill's params."""
+
+    key_noun: ClassVar[str] = "field"
+
+    type: Text = _TYPE
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
 @dataclass(frozen=True)
 class SkillPlan:
     """A built skill and the run settings the daemon enforces around it."""
@@ -98,28 +121,12 @@ class SkillPlan:
 
 def build_skill(spec: object) -> SkillPlan:
     """Check a skill description and build it. Raises SkillSpecError naming the bad field."""
-    if not isinstance(spec, Mapping):
-        raise SkillSpecError("skill", f"expected a JSON object, got {type(spec).__name__}")
-    unknown = sorted(set(spec) - _SPEC_FIELDS)
-    if unknown:
-        raise SkillSpecError(unknown[0], f"unknown field; valid: {', '.join(sorted(_SPEC_FIELDS))}")
-    name = spec.get("type")
-    if not isinstance(name, str):
-        raise SkillSpecError("type", 'missing; name a skill type, e.g. "move_to_pose"')
-    skill_id = spec.get("id")
-    if skill_id is None:
-        skill_id = f"{name}-{next(_counter)}"
-    elif not isinstance(skill_id, str) or not _ID.match(skill_id):
-        raise SkillSpecError("id", f"{skill_id!r} must match {_ID.pattern}")
-    timeout = _number(spec, "timeout_s", 0.001, MAX_TIMEOUT_S, DEFAULT_TIMEOUT_S)
-    max_force = spec.get("max_force_n")
-    if max_force is not None:
-        max_force = _number(spec, "max_force_n", 0.0, 1e4, None)
-    params = spec.get("params", {})
-    if not isinstance(params, Mapping):
-        raise SkillSpecError("params", f"expected an object, got {type(params).__name__}")
-    skill = _build(name, params, depth=0)
-    return SkillPlan(skill_id, name, skill, timeout, max_force, spec)
+    doc = validate(SkillDescription, spec, SkillSpecError, name="skill")
+    skill = _build(doc.type, doc.params, depth=0)
+    skill_id = doc.id or f"{doc.type}-{next(_counter)}"
+    return SkillPlan(
+        skill_id, doc.type, skill, doc.timeout_s, doc.max_force_n, cast(Mapping[str, Any], spec)
+    )
 
 
 def _build(name: str, params: Mapping[str, Any], depth: int) -> Skill:
@@ -128,28 +135,15 @@ def _build(name: str, params: Mapping[str, Any], depth: int) -> Skill:
     cls = skill_class(name)
 
     def build_child(child: Mapping[str, Any]) -> Skill:
-        if not isinstance(child, Mapping) or not isinstance(child.get("type"), str):
-            raise SkillSpecError("params", 'a child skill needs an object with a "type"')
-        child_params = child.get("params", {})
-        if not isinstance(child_params, Mapping):
-            raise SkillSpecError("params.params", "expected an object")
-        return _build(child["type"], child_params, depth + 1)
+        try:
+            doc = validate(ChildSkill, child, SkillSpecError)
+        except SkillSpecError as exc:
+            raise SkillSpecError("params", f"a child skill: {exc}") from None
+        return _build(doc.type, doc.params, depth + 1)
 
     try:
         return cls.from_params(params, build_child)
     except SkillSpecError as exc:
-        field = exc.field if exc.field.startswith("params") else f"params.{exc.field}"
-        raise SkillSpecError(field, exc.reason) from None
+        raise (exc if exc.field.startswith("params") else exc.within("params")) from None
     except (TypeError, ValueError, KeyError) as exc:
         raise SkillSpecError("params", f"{type(exc).__name__}: {exc}") from None
-
-
-def _number(spec: Mapping[str, Any], key: str, low: float, high: float, default: Any) -> Any:
-    value = spec.get(key)
-    if value is None:
-        return default
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise SkillSpecError(key, f"expected a finite number, got {value!r}")
-    if not low <= value <= high:
-        raise SkillSpecError(key, f"{value:g} outside [{low:g}, {high:g}]")
-    return float(value)

@@ -6,19 +6,18 @@ frame positions; the skill refuses to start more than ``max_start_offset_m`` awa
 first one). DONE once the last pose has been held for ``hold_s``. Tracking is never judged
 here: a baseline succeeds or fails by what the mechanism does.
 
-Params::
+Params (``TrackTrajectoryParams``): the gain keys of ``skills.params`` and::
 
     times_s, positions, quaternions   the trajectory (rows of 3 and 4 numbers, xyzw)
     wrenches                          optional rows of 6 [N, Nm] to exert, base frame
     hold_s                            hold the end this long (default 1.0)
     max_start_offset_m                default 0.02
-    stiffness_n_per_m, rotational_stiffness_nm_per_rad, damping_ratio   impedance gains
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import Annotated, Any
 
 import numpy as np
 
@@ -33,31 +32,27 @@ from controller.daemon.skills.base import (
     SkillSpecError,
     SkillStatus,
 )
-from controller.trajectory import CartesianTrajectory
+from controller.trajectory import TrajectoryDoc
+from drivers.schema import Finite, limits, validate
 
-TRAJECTORY_KEYS = {"times_s", "positions", "quaternions", "wrenches"}
+
+class TrackTrajectoryParams(TrajectoryDoc, p.GainParams):
+    hold_s: Annotated[Finite, limits(0.0, 600.0, "s", "hold the end this long")] = 1.0
+    max_start_offset_m: Annotated[Finite, limits(0.0, 0.5, "m")] = 0.02
 
 
 class TrackTrajectory(Skill):
     type_name = "track_trajectory"
-    KEYS: ClassVar[set[str]] = TRAJECTORY_KEYS | p.GAIN_KEYS | {"hold_s", "max_start_offset_m"}
 
-    def __init__(self, params: Mapping[str, Any]) -> None:
-        try:
-            self.trajectory = CartesianTrajectory.from_json(
-                {k: params[k] for k in TRAJECTORY_KEYS if k in params}
-            )
-        except ValueError as exc:
-            name, _, reason = str(exc).partition(": ")
-            raise SkillSpecError(name, reason) from None
-        self.hold_s = p.number(params, "hold_s", 0.0, 600.0, 1.0)
-        self.max_start_offset = p.number(params, "max_start_offset_m", 0.0, 0.5, 0.02)
-        self.gains = p.gains(params)
+    def __init__(self, params: TrackTrajectoryParams) -> None:
+        self.trajectory = params.trajectory()
+        self.hold_s = params.hold_s
+        self.max_start_offset = params.max_start_offset_m
+        self.gains = params.gains()
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], build: SkillBuilder) -> Skill:
-        p.check_keys(params, cls.KEYS)
-        return cls(params)
+        return cls(validate(TrackTrajectoryParams, params, SkillSpecError))
 
     def start(self, first: SkillInput, limits: SkillLimits) -> None:
         offset = float(np.linalg.norm(first.state.ee_pose[:3, 3] - self.trajectory.positions[0]))

@@ -1,5 +1,5 @@
-"""An optional capability of simulated devices: what may be done to a simulation but not to
-a robot. The controller daemon offers it as ``srv/sim/*`` when its arm backend has it.
+"""What may be done to a simulation but not to a robot; the sim arm has it. The sim's
+daemon plug-in (``sim.plugin.daemon``) offers it as ``srv/sim/*``.
 
 ``ground_truth`` is for experiments, which judge success by it. Policies (learning/,
 vision/) never read it: they see what a real robot sees. A test enforces this.

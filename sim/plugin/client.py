@@ -1,0 +1,89 @@
+"""The sim's client extension: ``srv/sim/*`` for experiments, demos and tests.
+
+A generic client knows no sim words; this extension, which the sim contributes through the
+entry-point group ``tether.client_extensions``, adds them::
+
+    with TetherClient() as robot:
+        sim = SimClient(robot)              # or robot.extension("sim")
+        sim.load_scene("latch_lock_2", seed=3)
+        ...
+        opened = sim.ground_truth().is_open  # experiments judge by it; policies never do
+
+``reset`` and ``load_scene`` make the client's ``state()`` answer from the new world only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from controller.client import TetherClient
+from sim.plugin import sim_pb2 as spb
+
+#: Scene loads compile a model and restart the renderer [s].
+SCENE_TIMEOUT_S = 90.0
+
+
+class SimClient:
+    """Args: client: a connected client of a daemon running the sim backend."""
+
+    def __init__(self, client: TetherClient) -> None:
+        self.client = client
+
+    def available(self) -> bool:
+        """Whether the daemon offers the sim's services (it runs the sim backend)."""
+        return "sim/ground_truth" in self.client.info().services
+
+    def reset(self, seed: int | None = None) -> spb.SceneReply:
+        """Reset the scene; ``state()`` answers from the new world from now on."""
+        reply = self.client.call("sim/reset", spb.ResetRequest(seed=seed), spb.SceneReply, 10.0)
+        self.client.skip_states_until(reply.state_seq)
+        return reply
+
+    def load_scene(self, scene: str, seed: int | None = None) -> spb.SceneReply:
+        """Load a scene by name or spec file; ``state()`` answers from it from now on."""
+        request = spb.SceneRequest(scene=scene, seed=seed)
+        reply = self.client.call("sim/scene", request, spb.SceneReply, SCENE_TIMEOUT_S)
+        self.client.skip_states_until(reply.state_seq)
+        return reply
+
+    def scene(self) -> str:
+        return self.client.call("sim/scene", spb.SceneRequest(), spb.SceneReply).scene
+
+    def demonstrate(
+        self,
+        style: str,
+        name: str,
+        seed: int | None = None,
+        topics: Sequence[str] | None = None,
+        metadata: Mapping[str, Mapping[str, str]] | None = None,
+        overwrite: bool = False,
+    ) -> spb.DemonstrateReply:
+        """Reset the scene, switch to teach mode, start recording ``topics`` to ``name`` (in
+        the daemon's recordings folder) and let the simulated person (``expert`` or
+        ``forceful``) open the mechanism. Poll ``demonstrator`` until it is done, then stop
+        the recording (and ``fetch_recording`` it)."""
+        request = spb.DemonstrateRequest(
+            style=style,
+            name=name,
+            seed=seed,
+            topics=list(topics or ()),
+            overwrite=overwrite,
+            metadata={
+                k: spb.MetadataRecord(entries={str(a): str(b) for a, b in v.items()})
+                for k, v in (metadata or {}).items()
+            },
+        )
+        reply = self.client.call("sim/demonstrate", request, spb.DemonstrateReply, SCENE_TIMEOUT_S)
+        self.client.skip_states_until(reply.state_seq)
+        return reply
+
+    def demonstrator(self) -> spb.DemonstratorReply:
+        """The simulated demonstrator: ``active``, ``done``, ``opened``, ``events``."""
+        return self.client.call(
+            "sim/demonstrator", spb.DemonstratorRequest(), spb.DemonstratorReply
+        )
+
+    def ground_truth(self) -> spb.GroundTruthReply:
+        """The simulator's mechanism state. For experiments judging success; a policy must
+        never read it (it sees what a real robot sees)."""
+        return self.client.call("sim/ground_truth", spb.GroundTruthRequest(), spb.GroundTruthReply)

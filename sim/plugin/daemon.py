@@ -1,0 +1,247 @@
+"""The sim backend's daemon plug-in: one world for the sim devices, and the ``srv/sim/*``
+services (``sim/plugin/sim.proto``): reset, scene, the simulated demonstrator and ground truth.
+
+The daemon's core knows none of this (``controller.daemon.plugins``): it finds this plug-in by
+the backend's name in the entry-point group ``tether.daemon_plugins``. Ground truth is for
+experiments judging success; a policy never reads it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from controller.daemon.dispatch import Service
+from controller.daemon.loop import ControlLoop
+from controller.daemon.modes import Mode
+from controller.daemon.plugins import DaemonPlugin, Options
+from controller.daemon.requests import RequestError, choice, given
+from controller.protocol import tether_pb2 as pb
+from drivers.arm import ControlMode
+from sim.control import SimulationControl
+from sim.plugin import sim_pb2 as spb
+from sim.plugin.services import SIM_SERVICES
+from sim.world import Pace
+
+if TYPE_CHECKING:
+    from controller.daemon.daemon import Daemon
+    from controller.daemon.devices import Devices
+
+#: Scene loads compile a model and restart the renderer [s].
+SCENE_TIMEOUT_S = 60.0
+LOOP_TIMEOUT_S = 5.0
+MAX_SEED = 2**63 - 1
+#: The options and their defaults.
+DEFAULTS: dict[str, Any] = {"scene": "empty", "pace": "realtime", "seed": 0, "camera_hz": 15.0}
+
+
+class SimPlugin(DaemonPlugin):
+    can_reset_world = True
+    real_devices = False
+    read_only_services = ("sim/demonstrator", "sim/ground_truth")
+
+    def __init__(self) -> None:
+        self._sim: SimulationControl | None = None
+        self._options: dict[str, Any] = dict(DEFAULTS)
+
+    # -- options and devices --------------------------------------------------------------------
+    def check_options(self, options: Options) -> dict[str, Any]:
+        unknown = sorted(set(options) - set(DEFAULTS))
+        if unknown:
+            raise ValueError(
+                f"options: the sim takes {', '.join(DEFAULTS)}; not {', '.join(unknown)}"
+            )
+        out = DEFAULTS | dict(options)
+        out["scene"] = str(out["scene"])
+        if out["pace"] not in {p.value for p in Pace}:
+            raise ValueError(f"pace: {out['pace']!r} is not realtime or fast")
+        try:
+            out["seed"] = None if out["seed"] is None else int(out["seed"])
+            out["camera_hz"] = float(out["camera_hz"])
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"options: {exc}") from None
+        if not 0.0 < out["camera_hz"] <= 30.0:
+            raise ValueError(f"camera_hz: {out['camera_hz']} outside (0, 30]")
+        self._options = out
+        return out
+
+    def device_options(self, kind: str, options: Mapping[str, Any], robot: str) -> dict[str, Any]:
+        world = f"daemon-{robot}"  # one world, shared by every sim device of this daemon
+        if kind == "arm":
+            return {
+                "world": world,
+                "scene": options["scene"],
+                "pace": options["pace"],
+                "seed": options["seed"],
+            }
+        if kind == "camera":
+            return {"world": world, "rate_hz": options["camera_hz"]}
+        return {"world": world}
+
+    def attach(self, devices: Devices) -> None:
+        arm = devices.arm
+        if not isinstance(arm, SimulationControl):
+            raise TypeError(f"the sim plug-in needs the sim arm, not {type(arm).__name__}")
+        self._sim = arm
+
+    @property
+    def sim(self) -> SimulationControl:
+        assert self._sim is not None, "the plug-in is not attached"
+        return self._sim
+
+    def info(self) -> dict[str, str]:
+        return {
+            "scene": self.sim.scene_name,
+            "pace": str(self._options["pace"]),
+            "seed": str(self._options["seed"]),
+        }
+
+    def recording_metadata(self) -> dict[str, str]:
+        return self.info()
+
+    def reset_world(self, loop: ControlLoop) -> str:
+        self.sim.reset_simulation(None)
+        return f"the sim reset {self.sim.scene_name}"
+
+    # -- services ---------------------------------------------------------------------------------
+    def services(self, daemon: Daemon) -> Mapping[str, Service]:
+        services = _SimServices(daemon, self)
+        handlers = {
+            "sim/reset": (services.reset, "quick"),
+            "sim/scene": (services.scene, "slow"),
+            "sim/demonstrate": (services.demonstrate, "slow"),
+            "sim/demonstrator": (services.demonstrator, "quick"),
+            "sim/ground_truth": (services.ground_truth, "quick"),
+        }
+        return {
+            name: Service(handler, SIM_SERVICES[name][0], lane)  # type: ignore[arg-type]
+            for name, (handler, lane) in handlers.items()
+        }
+
+
+class _SimServices:
+    def __init__(self, daemon: Daemon, plugin: SimPlugin) -> None:
+        self.daemon = daemon
+        self.plugin = plugin
+        self.loop: ControlLoop = daemon.loop
+        self._demo_events_sent = 0
+
+    def _seed(self, request: Any) -> int | None:
+        seed: int | None = given(request, "seed", None)
+        if seed is not None and not 0 <= seed <= MAX_SEED:
+            raise RequestError("seed", f"{seed} outside [0, {MAX_SEED}]")
+        return seed
+
+    def reset(self, request: spb.ResetRequest) -> spb.SceneReply:
+        seed, sim = self._seed(request), self.plugin.sim
+
+        def reset(loop: ControlLoop) -> spb.SceneReply:
+            sim.reset_simulation(seed)
+            state_seq = loop.resync("simulation reset")
+            return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
+
+        reply: spb.SceneReply = self.loop.call(reset, LOOP_TIMEOUT_S)
+        return reply
+
+    def scene(self, request: spb.SceneRequest) -> spb.SceneReply:
+        scene, seed, sim = given(request, "scene", None), self._seed(request), self.plugin.sim
+        if scene is None:
+            return spb.SceneReply(scene=sim.scene_name)
+
+        def load(loop: ControlLoop) -> spb.SceneReply:
+            arm = loop.arm
+            if loop.mode is not Mode.STOPPED:
+                arm.stop_control()
+            try:
+                sim.load_scene(scene, seed)
+            except ValueError as exc:
+                raise RequestError("scene", str(exc)) from None
+            finally:
+                if loop.mode is not Mode.STOPPED:
+                    arm.start_control(ControlMode.TORQUE)
+                state_seq = loop.resync("scene loaded")
+            return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
+
+        reply: spb.SceneReply = self.loop.call(load, SCENE_TIMEOUT_S)
+        return reply
+
+    def demonstrate(self, request: spb.DemonstrateRequest) -> spb.DemonstrateReply:
+        """A kinesthetic demonstration by the simulated person, recorded: on one loop tick,
+        reset the scene (with ``seed``), switch to teach mode, tare the F/T sensor, start
+        the recording and let the demonstrator take the handle. Everything after follows
+        from the seed, so a seeded demonstration is the same every time."""
+        style = choice(request.style, "style", ("expert", "forceful"))
+        seed, sim = self._seed(request), self.plugin.sim
+        metadata = {k: pb.MetadataRecord(entries=v.entries) for k, v in request.metadata.items()}
+        recording = self.daemon.services.recording
+        path, channels, records = recording.prepare(
+            request.client, request.name, list(request.topics), metadata, request.overwrite
+        )
+        sensor = self.daemon.devices.force_torque
+
+        def demonstrate(loop: ControlLoop) -> spb.DemonstrateReply:
+            sim.reset_simulation(seed)
+            state_seq = loop.resync("simulation reset for a demonstration")
+            loop.request_mode(Mode.TEACH)
+            if sensor is not None:
+                sensor.bias(1)  # just reset: nothing touches the hand but the grasped knob
+            started = recording.start(path, channels, records)
+            self._demo_events_sent = 0
+            try:
+                sim.start_demonstrator(style, seed, loop.teach_damping().tolist())
+            except ValueError as exc:
+                self.daemon.recordings.stop(str(path))
+                raise RequestError("style", str(exc)) from None
+            return spb.DemonstrateReply(
+                name=started.name,
+                path=started.path,
+                topics=started.topics,
+                style=style,
+                seed=seed,
+                scene=sim.scene_name,
+                state_seq=state_seq,
+            )
+
+        reply: spb.DemonstrateReply = self.loop.call(demonstrate, SCENE_TIMEOUT_S)
+        return reply
+
+    def demonstrator(self, request: spb.DemonstratorRequest) -> spb.DemonstratorReply:
+        """The demonstrator's status; its new events go out on ``events`` (and so into the
+        recording), stamped with the sim time at which they happened."""
+        status = self.plugin.sim.demonstrator_status()
+        events = status.get("events", [])
+        assert isinstance(events, list)
+        for event in events[self._demo_events_sent :]:
+            self.daemon.events.publish(
+                pb.Event.Kind.INFO,
+                "demonstrator",
+                str(event["message"]),
+                {"phase": event["phase"]},
+                time_s=float(event["time_s"]),
+            )
+        self._demo_events_sent = len(events)
+        return spb.DemonstratorReply(
+            active=bool(status["active"]),
+            done=bool(status["done"]),
+            opened=bool(status["opened"]),
+            events=[
+                spb.DemonstratorEvent(
+                    time_s=float(e["time_s"]), phase=str(e["phase"]), message=str(e["message"])
+                )
+                for e in events
+            ],
+        )
+
+    def ground_truth(self, request: spb.GroundTruthRequest) -> spb.GroundTruthReply:
+        truth: dict[str, Any] = self.plugin.sim.ground_truth()
+        frame = truth.get("grasp_frame") or []
+        return spb.GroundTruthReply(
+            scene=str(truth["scene"]),
+            time_s=float(truth["time_s"]),
+            mechanism=str(truth.get("mechanism", "")),
+            type=str(truth.get("type", "")),
+            joints={str(k): float(v) for k, v in dict(truth.get("joints") or {}).items()},
+            is_open=bool(truth.get("is_open", False)),
+            grasp_frame=[float(v) for row in frame for v in row],
+            grasped=bool(truth.get("grasped", False)),
+        )

@@ -1,0 +1,152 @@
+from google.protobuf.internal import containers as _containers
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class ResetRequest(_message.Message):
+    __slots__ = ("seed", "client")
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    seed: int
+    client: str
+    def __init__(self, seed: _Optional[int] = ..., client: _Optional[str] = ...) -> None: ...
+
+class SceneRequest(_message.Message):
+    __slots__ = ("scene", "seed", "client")
+    SCENE_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    scene: str
+    seed: int
+    client: str
+    def __init__(self, scene: _Optional[str] = ..., seed: _Optional[int] = ..., client: _Optional[str] = ...) -> None: ...
+
+class SceneReply(_message.Message):
+    __slots__ = ("scene", "seed", "state_seq")
+    SCENE_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    STATE_SEQ_FIELD_NUMBER: _ClassVar[int]
+    scene: str
+    seed: int
+    state_seq: int
+    def __init__(self, scene: _Optional[str] = ..., seed: _Optional[int] = ..., state_seq: _Optional[int] = ...) -> None: ...
+
+class DemonstrateRequest(_message.Message):
+    __slots__ = ("style", "seed", "name", "topics", "metadata", "overwrite", "client")
+    class MetadataEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: MetadataRecord
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[_Union[MetadataRecord, _Mapping]] = ...) -> None: ...
+    STYLE_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    TOPICS_FIELD_NUMBER: _ClassVar[int]
+    METADATA_FIELD_NUMBER: _ClassVar[int]
+    OVERWRITE_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    style: str
+    seed: int
+    name: str
+    topics: _containers.RepeatedScalarFieldContainer[str]
+    metadata: _containers.MessageMap[str, MetadataRecord]
+    overwrite: bool
+    client: str
+    def __init__(self, style: _Optional[str] = ..., seed: _Optional[int] = ..., name: _Optional[str] = ..., topics: _Optional[_Iterable[str]] = ..., metadata: _Optional[_Mapping[str, MetadataRecord]] = ..., overwrite: _Optional[bool] = ..., client: _Optional[str] = ...) -> None: ...
+
+class MetadataRecord(_message.Message):
+    __slots__ = ("entries",)
+    class EntriesEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: str
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[str] = ...) -> None: ...
+    ENTRIES_FIELD_NUMBER: _ClassVar[int]
+    entries: _containers.ScalarMap[str, str]
+    def __init__(self, entries: _Optional[_Mapping[str, str]] = ...) -> None: ...
+
+class DemonstrateReply(_message.Message):
+    __slots__ = ("name", "path", "topics", "style", "seed", "scene", "state_seq")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    PATH_FIELD_NUMBER: _ClassVar[int]
+    TOPICS_FIELD_NUMBER: _ClassVar[int]
+    STYLE_FIELD_NUMBER: _ClassVar[int]
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    SCENE_FIELD_NUMBER: _ClassVar[int]
+    STATE_SEQ_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    path: str
+    topics: _containers.RepeatedScalarFieldContainer[str]
+    style: str
+    seed: int
+    scene: str
+    state_seq: int
+    def __init__(self, name: _Optional[str] = ..., path: _Optional[str] = ..., topics: _Optional[_Iterable[str]] = ..., style: _Optional[str] = ..., seed: _Optional[int] = ..., scene: _Optional[str] = ..., state_seq: _Optional[int] = ...) -> None: ...
+
+class DemonstratorRequest(_message.Message):
+    __slots__ = ("client",)
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    client: str
+    def __init__(self, client: _Optional[str] = ...) -> None: ...
+
+class DemonstratorEvent(_message.Message):
+    __slots__ = ("time_s", "phase", "message")
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    time_s: float
+    phase: str
+    message: str
+    def __init__(self, time_s: _Optional[float] = ..., phase: _Optional[str] = ..., message: _Optional[str] = ...) -> None: ...
+
+class DemonstratorReply(_message.Message):
+    __slots__ = ("active", "done", "opened", "events")
+    ACTIVE_FIELD_NUMBER: _ClassVar[int]
+    DONE_FIELD_NUMBER: _ClassVar[int]
+    OPENED_FIELD_NUMBER: _ClassVar[int]
+    EVENTS_FIELD_NUMBER: _ClassVar[int]
+    active: bool
+    done: bool
+    opened: bool
+    events: _containers.RepeatedCompositeFieldContainer[DemonstratorEvent]
+    def __init__(self, active: _Optional[bool] = ..., done: _Optional[bool] = ..., opened: _Optional[bool] = ..., events: _Optional[_Iterable[_Union[DemonstratorEvent, _Mapping]]] = ...) -> None: ...
+
+class GroundTruthRequest(_message.Message):
+    __slots__ = ("client",)
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    client: str
+    def __init__(self, client: _Optional[str] = ...) -> None: ...
+
+class GroundTruthReply(_message.Message):
+    __slots__ = ("scene", "time_s", "mechanism", "type", "joints", "is_open", "grasp_frame", "grasped")
+    class JointsEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    SCENE_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    MECHANISM_FIELD_NUMBER: _ClassVar[int]
+    TYPE_FIELD_NUMBER: _ClassVar[int]
+    JOINTS_FIELD_NUMBER: _ClassVar[int]
+    IS_OPEN_FIELD_NUMBER: _ClassVar[int]
+    GRASP_FRAME_FIELD_NUMBER: _ClassVar[int]
+    GRASPED_FIELD_NUMBER: _ClassVar[int]
+    scene: str
+    time_s: float
+    mechanism: str
+    type: str
+    joints: _containers.ScalarMap[str, float]
+    is_open: bool
+    grasp_frame: _containers.RepeatedScalarFieldContainer[float]
+    grasped: bool
+    def __init__(self, scene: _Optional[str] = ..., time_s: _Optional[float] = ..., mechanism: _Optional[str] = ..., type: _Optional[str] = ..., joints: _Optional[_Mapping[str, float]] = ..., is_open: _Optional[bool] = ..., grasp_frame: _Optional[_Iterable[float]] = ..., grasped: _Optional[bool] = ...) -> None: ...
