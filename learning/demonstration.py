@@ -66,6 +66,17 @@ class Demonstration:
     events: list[DemoEvent]
     metadata: dict[str, str]
 
+    def not_opened_warning(self, path: str | Path) -> str | None:
+        """What to tell a learner when the recording says the mechanism did not open (the
+        teacher's or the operator's verdict); None when it opened or does not say."""
+        opened = self.metadata.get("opened", "true")
+        if opened == "true":
+            return None
+        return (
+            f"warning: {path} says the mechanism did not open in it (opened={opened}); "
+            "the policy learns what it shows"
+        )
+
     def __len__(self) -> int:
         return len(self.times_s)
 

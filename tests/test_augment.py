@@ -102,12 +102,26 @@ def test_a_demonstration_of_another_scene_is_refused(
     still_up(daemon)
 
 
+def test_learn_warns_of_a_demonstration_that_did_not_open(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    t = np.linspace(0.0, 1.0, 300)[:, None]
+    path = np.array([0.6, 0.05, 0.2]) + t * [0.0, 0.05, 0.0]  # one straight push
+    demo = write_demo(tmp_path / "failed.mcap", path, "latch_lock_1", opened="false")
+    assert main(["learn", "--demo", str(demo), "--out", str(tmp_path / "p.json")]) == 0
+    err = capsys.readouterr().err
+    assert f"tether learn: warning: {demo} says the mechanism did not open in it" in err
+    opened = write_demo(tmp_path / "opened.mcap", path, "latch_lock_1")
+    assert main(["learn", "--demo", str(opened), "--out", str(tmp_path / "q.json")]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
 @pytest.mark.slow
-def test_augment_on_latch_lock_1_finds_the_paper_s_contacts_and_the_policy_opens_it(
+def test_a_taught_demonstration_augments_and_learns_into_policies_that_open_latch_lock_1(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     demo = tmp_path / "demo.mcap"
-    argv = ["demo", "record", "--scene", "latch_lock_1", "--teacher", "expert", "--seed", "1"]
+    argv = ["teach", "--scene", "latch_lock_1", "--teacher", "expert", "--seed", "1"]
     assert main([*argv, "--out", str(demo)]) == 0
     capsys.readouterr()
     out, plot = tmp_path / "policy.json", tmp_path / "aug.png"
@@ -129,5 +143,14 @@ def test_augment_on_latch_lock_1_finds_the_paper_s_contacts_and_the_policy_opens
     assert policy.source["method"] == "augmentation" and len(policy.eces) == 4
     assert float(np.asarray(policy.eces[1].force) @ [0.0, 1.0, 0.0]) > 0.9  # toward the slot
     code = main(["run", "--policy", str(out), "--scene", "latch_lock_1", "--seed", "2", "--json"])
+    outcome = json.loads(capsys.readouterr().out)
+    assert outcome["open"] is True and code == 0, outcome
+    # The RA-L extraction from the same taught demonstration opens the demonstrated lock too
+    # (it is the other locks it does not carry over to: the augmentation's reason to be).
+    learned = tmp_path / "learned.json"
+    assert main(["learn", "--demo", str(demo), "--out", str(learned)]) == 0
+    capsys.readouterr()
+    argv = ["run", "--policy", str(learned), "--scene", "latch_lock_1", "--seed", "2", "--json"]
+    code = main(argv)
     outcome = json.loads(capsys.readouterr().out)
     assert outcome["open"] is True and code == 0, outcome

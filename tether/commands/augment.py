@@ -104,12 +104,9 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any]:
     if not args.demo.is_file():
         raise ValueError(f"--demo: {args.demo} does not exist")
     demo = load_demonstration(args.demo)
-    if demo.metadata.get("opened", "true") != "true":
-        print(
-            f"tether augment: warning: {args.demo} says the mechanism did not open in it "
-            f"(opened={demo.metadata.get('opened')}); the policy learns what it shows",
-            file=sys.stderr,
-        )
+    warning = demo.not_opened_warning(args.demo)
+    if warning is not None:
+        print(f"tether augment: {warning}", file=sys.stderr)
     return demo, plan_augmentation(demo)
 
 

@@ -7,6 +7,7 @@ Segments the demonstration at zero-velocity crossings, extracts one ECE per segm
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -26,6 +27,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.demo.is_file():
         raise ValueError(f"--demo: {args.demo} does not exist")
     demo = load_demonstration(args.demo)
+    warning = demo.not_opened_warning(args.demo)
+    if warning is not None:
+        print(f"tether learn: {warning}", file=sys.stderr)
     source: dict[str, object] = {"demo": str(args.demo)}
     source |= {k: demo.metadata[k] for k in ("scene", "teacher", "seed") if k in demo.metadata}
     policy = learn_policy(demo.times_s, demo.positions, demo.forces_base, source)
