@@ -5,7 +5,9 @@
 latch_lock_1 (the simulated person guiding the arm in teach mode), the RA-L pipeline learns
 a hybrid automaton of ECEs from it, and the policy runs through the daemon on latch locks
 1–5 (randomised placement and friction, a few trials each). It prints the table beside the
-paper's.
+paper's. With ``--teacher expert`` the demonstration has little force across the motion (an
+ordinary one), and the augmentation paper's method finds the force directions by testing
+hypotheses on the robot before the trials.
 
 ``tether demo rig`` starts ``tether controller`` (sim rig, empty scene) in a subprocess and,
 as a client over zenoh: tares the wrist F/T sensor, drives a 10 cm square with four
@@ -43,6 +45,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--out-dir", type=Path, default=Path("out/demo"), help="demo, policy, table"
     )
+    parser.add_argument(
+        "--teacher",
+        choices=["forceful", "expert"],
+        default="forceful",
+        help="forceful: the RA-L pipeline alone; expert (little force across the motion): "
+        "the demonstration is augmented on the robot first",
+    )
     parser.add_argument("--json", action="store_true", help="print the table as JSON")
     parser.set_defaults(run=run_learning_demo)
     subcommands = demo_record.add_subcommands(parser)  # tether demo record | show
@@ -66,15 +75,35 @@ def run_learning_demo(args: argparse.Namespace) -> int:
         raise ValueError("--trials must be in [1, 100] and --jobs in [1, 16]")
     began = time.perf_counter()
     out: Path = args.out_dir
-    demo_path = out / "demo-latch_lock_1.mcap"
-    print(f"1. the daemon records a forceful demonstration on latch_lock_1 -> {demo_path}")
-    summary = record_demo("latch_lock_1", "forceful", demo_path, seed=args.seed)
-    print(f"   {summary.duration_s:.1f} s of demonstration, opened: {summary.opened}")
+    demo_path = out / f"demo-latch_lock_1-{args.teacher}.mcap"
+    article = "an" if args.teacher == "expert" else "a"
+    print(f"1. the daemon records {article} {args.teacher} demonstration on latch_lock_1")
+    summary = record_demo("latch_lock_1", args.teacher, demo_path, seed=args.seed)
+    print(
+        f"   {summary.duration_s:.1f} s of demonstration, opened: {summary.opened} -> {demo_path}"
+    )
     demo = load_demonstration(demo_path)
-    policy = learn_policy(demo.times_s, demo.positions, demo.forces_base, {"demo": str(demo_path)})
-    policy_path = out / "policy.json"
-    policy.save(policy_path)
-    print(f"2. learned {len(policy.eces)} ECEs -> {policy_path}")
+    augmented: dict[str, str] = {}
+    if args.teacher == "expert":
+        # An expert's force is almost all along the motion: the force directions are found
+        # by testing hypotheses on the robot (learning/augmentation, docs/architecture.md).
+        from experiments.aug import ExpertDemo, augmented_policy
+        from learning.policy import load_policy
+
+        for stale in out.glob(f"{demo_path.stem}.augmented*.json"):
+            stale.unlink()  # made from the demonstration this run recorded anew
+        policy_path, _ = augmented_policy(
+            ExpertDemo(demo_path, args.seed, {}), out, args.seed, "demo"
+        )
+        policy = load_policy(policy_path)
+        augmented["default"] = str(policy_path)
+        print(f"2. augmented on the robot into {len(policy.eces)} ECEs -> {policy_path}")
+    else:
+        source = {"demo": str(demo_path)}
+        policy = learn_policy(demo.times_s, demo.positions, demo.forces_base, source)
+        policy_path = out / "policy.json"
+        policy.save(policy_path)
+        print(f"2. learned {len(policy.eces)} ECEs -> {policy_path}")
     for i, ece in enumerate(policy.eces, 1):
         m = ", ".join(f"{v:+.2f}" for v in ece.motion)
         f = ", ".join(f"{v:+.2f}" for v in ece.force)
@@ -83,13 +112,15 @@ def run_learning_demo(args: argparse.Namespace) -> int:
     print(f"   segments with their m and f arrows (RA-L Fig. 3) -> {figure}")
     print(f"3. the daemon runs it on latch locks 1-5, {args.trials} trials each")
     config = ExperimentConfig(args.trials, args.jobs, args.seed, out)
-    cells: list[Cell] = [("ours", lock, "demo lock 1", {}) for lock in LOCKS]
+    method = {"method": "augmented"} if augmented else {}
+    cells: list[Cell] = [("ours", lock, "demo lock 1", method) for lock in LOCKS]
     result = run_cells(
         "demo",
         config,
         {"default": str(demo_path)},
         cells,
         lambda m, i, c: paper.RAL_TRANSFER.get((m, i, c), (None, None)),
+        augmented=augmented or None,
     )
     result.wall_s = time.perf_counter() - began
     result.save(out)
