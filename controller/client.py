@@ -13,6 +13,8 @@
                 stream.send([0.02, 0, 0, 0, 0, 0]); time.sleep(0.01)
         robot.start_recording("demo.mcap"); ...; robot.stop_recording()
         robot.fetch_recording("demo.mcap", "out/demo.mcap")   # from the daemon's folder
+        with robot.control():                     # the command lease: others are refused
+            robot.run_skill(...)
 
 Everything goes over zenoh (``controller.transport``: a peer on loopback by default). A
 client never sits in the 1 kHz loop: it streams targets with deadlines or uploads skills.
@@ -27,8 +29,10 @@ import os
 import re
 import secrets
 import socket
+import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -157,8 +161,13 @@ class TetherClient:
     """Args:
     robot: The robot's name in the keys (``tether/<robot>/``).
     transport: How to reach the daemon (default: loopback peer).
-    name: This client's name in events and liveliness (default: host-pid-random).
+    name: This client's name in events, liveliness and the command lease (default:
+        host-pid-random). With TLS it is always the certificate's common name.
     connect_timeout_s: How long to wait for the daemon to be seen [s].
+
+    With mutual TLS, every query goes to ``srv/<service>/<name>`` and twists to
+    ``cmd/twist/<name>``: the lab's access control lets only the certificate ``name`` use
+    those keys, so the daemon knows who asks (docs/security.md, "Who is who").
     """
 
     def __init__(
@@ -169,10 +178,19 @@ class TetherClient:
         connect_timeout_s: float = 5.0,
     ) -> None:
         self.keys = Keys(robot)
+        self._transport = transport or TransportConfig()
+        tls = self._transport.tls
+        if tls is not None:
+            from controller.security.certs import common_name  # noqa: PLC0415 (TLS only)
+
+            # The only name the lab's access control lets this client use (a name the caller
+            # gave, e.g. "operator", labels a loopback client; with TLS the certificate wins).
+            name = common_name(tls.certificate)
         self.name = name or _client_name()
         if not re.fullmatch(r"[A-Za-z0-9_-]{1,96}", self.name):
             raise ValueError(f"name: {self.name!r} may hold letters, digits, '_' and '-'")
-        self._transport = transport or TransportConfig()
+        #: With TLS the keys of queries and twists end in the client's identity.
+        self._own = f"/{self.name}" if tls is not None else ""
         self.session = self._transport.open("client")
         self._state: Stream[RobotState] | None = None
         # The last state published before the last request here that changed the world.
@@ -246,7 +264,7 @@ class TetherClient:
     ) -> R:
         """``call`` with an arbitrary payload and encoding, as an outside client might (the
         tests send malformed ones)."""
-        key = self.keys.srv(service)
+        key = self.keys.srv(service) + self._own
         replies = self.session.get(key, payload=payload, encoding=encoding, timeout=timeout_s)
         for answer in replies:
             if answer.ok is not None:
@@ -351,13 +369,53 @@ class TetherClient:
     def twist_streamer(self, deadline_ms: float = 100.0, wait_s: float = 2.0) -> TwistStreamer:
         """A streamer for ``cmd/twist``, ready once the daemon's subscriber is matched. Its
         twists are stamped in the daemon's clock (``clock_offset_ns``)."""
-        streamer = TwistStreamer(
-            self.session, self.keys.cmd_twist, self.name, deadline_ms, self.clock_offset_ns()
-        )
+        key = self.keys.cmd_twist + self._own
+        streamer = TwistStreamer(self.session, key, self.name, deadline_ms, self.clock_offset_ns())
         if not streamer.wait_matched(wait_s):
             streamer.close()
-            raise DaemonNotFoundError(f"nobody subscribes to {self.keys.cmd_twist}")
+            raise DaemonNotFoundError(f"nobody subscribes to {key}")
         return streamer
+
+    # -- the command lease ----------------------------------------------------------------------
+    def acquire_control(self) -> pb.ControlAcquireReply:
+        """Take the command lease (or renew it): until it lapses or is released, other
+        clients' commands are refused; stops never are. It lapses ``lapse_ms`` after this
+        client's last command. Raises RequestRejectedError ("controlled by NAME") while
+        another client holds it (docs/protocol.md, "The command lease")."""
+        return self.call("control/acquire", pb.ControlAcquireRequest(), pb.ControlAcquireReply)
+
+    def release_control(self) -> bool:
+        """Give the command lease back; False if this client did not hold it."""
+        request = pb.ControlReleaseRequest()
+        return self.call("control/release", request, pb.ControlReleaseReply).released
+
+    @contextmanager
+    def control(self) -> Iterator[pb.ControlAcquireReply]:
+        """Hold the command lease for the block: acquired on entry, renewed in the
+        background (three times per lapse) while the block runs, released on exit. A client
+        that dies loses it within the lapse."""
+        grant = self.acquire_control()
+        done = threading.Event()
+        period_s = max(grant.lapse_ms * 1e-3 / 3.0, 0.01)
+
+        def renew() -> None:
+            while not done.wait(period_s):
+                try:
+                    self.acquire_control()
+                except ClientError:
+                    return  # the daemon went away or refused: the block's commands will say
+
+        thread = threading.Thread(target=renew, name=f"lease-{self.name}", daemon=True)
+        thread.start()
+        try:
+            yield grant
+        finally:
+            done.set()
+            thread.join(5.0)
+            try:
+                self.release_control()
+            except ClientError:
+                pass  # the lease lapses by itself
 
     # -- skills -------------------------------------------------------------------------------
     def start_skill(self, spec: Mapping[str, Any]) -> str:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.daemon.commands import DEFAULT_DEADLINE_S, MAX_DEADLINE_S
+from controller.daemon.lease import DEFAULT_LAPSE_S, MAX_LAPSE_S, MIN_LAPSE_S
 from controller.daemon.recording_files import default_record_dir
 from controller.daemon.safety import SafetyConfig
 from controller.protocol.keys import Keys
@@ -43,6 +44,8 @@ class DaemonConfig:
     wrench_decimation: Publish every n-th F/T sample.
     gripper_rate_hz: ``gripper`` publication rate [Hz].
     default_deadline_s: Twist deadline when a command leaves it 0 [s].
+    lease_lapse_s: How long the command lease lasts after its holder's last command [s]
+        (docs/protocol.md, "The command lease").
     record_dir: The recordings folder: requests name files in it, and nothing else.
     realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
@@ -57,6 +60,7 @@ class DaemonConfig:
     wrench_decimation: int = 1
     gripper_rate_hz: float = 50.0
     default_deadline_s: float = DEFAULT_DEADLINE_S
+    lease_lapse_s: float = DEFAULT_LAPSE_S
     record_dir: Path = field(default_factory=default_record_dir)
     realtime_priority: int = 0
     switch_interval_s: float = 0.0002
@@ -72,6 +76,10 @@ class DaemonConfig:
         if not 0.001 <= self.default_deadline_s <= MAX_DEADLINE_S:
             raise ValueError(
                 f"default_deadline_s: {self.default_deadline_s} outside [0.001, {MAX_DEADLINE_S}]"
+            )
+        if not MIN_LAPSE_S <= self.lease_lapse_s <= MAX_LAPSE_S:
+            raise ValueError(
+                f"lease_lapse_s: {self.lease_lapse_s} outside [{MIN_LAPSE_S}, {MAX_LAPSE_S}]"
             )
         if not 0 <= self.realtime_priority <= 99:
             raise ValueError(f"realtime_priority: {self.realtime_priority} outside [0, 99]")

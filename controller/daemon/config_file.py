@@ -25,6 +25,10 @@ every device in ``[backend]``. The other sections::
     realtime_priority = 0      # SCHED_FIFO priority (0: leave the scheduler alone)
     switch_interval_us = 200.0
 
+    [control]
+    lease_lapse_ms = 500.0     # the command lease lapses this long after its holder's last
+                               # command (docs/protocol.md, "The command lease")
+
     [recording]
     dir = "/data/recordings"
 
@@ -59,7 +63,7 @@ from drivers.config import DEVICE_KINDS, ConfigError
 from drivers.schema import Finite, Flag, Integer, Model, Text, limits, validate
 
 #: The sections that belong to the daemon, not to the devices.
-DAEMON_SECTIONS = ("backend", "safety", "loop", "recording", "transport")
+DAEMON_SECTIONS = ("backend", "safety", "loop", "control", "recording", "transport")
 Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
@@ -96,6 +100,11 @@ class LoopSection(Model):
     switch_interval_us: Annotated[Finite, limits(1.0, 100_000.0, "µs")] | None = None
 
 
+class ControlSection(Model):
+    key_noun: ClassVar[str] = "key"
+    lease_lapse_ms: Annotated[Finite, limits(50.0, 60_000.0, "ms")] | None = None
+
+
 class RecordingSection(Model):
     key_noun: ClassVar[str] = "key"
     dir: Text | None = None
@@ -116,6 +125,7 @@ class DaemonSections(Model):
     backend: BackendSection | None = None
     safety: SafetySection = Field(default_factory=SafetySection)
     loop: LoopSection = Field(default_factory=LoopSection)
+    control: ControlSection = Field(default_factory=ControlSection)
     recording: RecordingSection = Field(default_factory=RecordingSection)
     transport: TransportSection = Field(default_factory=TransportSection)
 
@@ -230,6 +240,7 @@ def build_daemon_config(
     )
     deadline_ms = _first(cli.default_deadline_ms, loop.default_deadline_ms)
     switch_us = _first(cli.switch_interval_us, loop.switch_interval_us)
+    lapse_ms = sections.control.lease_lapse_ms
     settings: dict[str, Any] = {
         "state_decimation": _first(cli.state_decimation, loop.state_decimation),
         "wrench_decimation": _first(cli.wrench_decimation, loop.wrench_decimation),
@@ -237,6 +248,7 @@ def build_daemon_config(
         "default_deadline_s": None if deadline_ms is None else deadline_ms * 1e-3,
         "realtime_priority": _first(cli.realtime_priority, loop.realtime_priority),
         "switch_interval_s": None if switch_us is None else switch_us * 1e-6,
+        "lease_lapse_s": None if lapse_ms is None else lapse_ms * 1e-3,
         "record_dir": None if recording_dir is None else Path(recording_dir).resolve(),
     }
     robot = _first(cli.robot, _configured_robot(file), "panda")

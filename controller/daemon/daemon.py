@@ -36,6 +36,7 @@ from controller.daemon.config import DaemonConfig
 from controller.daemon.devices import Devices, open_devices
 from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.gripper import GripperService
+from controller.daemon.lease import CommandLease
 from controller.daemon.loop import ControlLoop
 from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.plugins import load_plugin
@@ -164,8 +165,12 @@ class Daemon:
             )
             self._closers.append(self.gripper.close)
         gripper = self.gripper
+        # With mutual TLS each client streams on cmd/twist/<its certificate's name>
+        # (docs/security.md, "Who is who").
+        identity_in_key = cfg.transport.tls is not None
         twist_sub = session.declare_subscriber(
-            keys.cmd_twist, zenoh.handlers.RingChannel(COMMAND_RING)
+            keys.cmd_twist + ("/*" if identity_in_key else ""),
+            zenoh.handlers.RingChannel(COMMAND_RING),
         )
         stop_sub = session.declare_subscriber(
             keys.cmd_stop, zenoh.handlers.RingChannel(COMMAND_RING)
@@ -185,6 +190,8 @@ class Daemon:
             paced=devices.arm.real_time,
             default_deadline_s=cfg.default_deadline_s,
             self_paced=devices.arm.paced_by_caller,
+            lease=CommandLease(cfg.lease_lapse_s),
+            identity_in_key=identity_in_key,
         )
         self.loop.start()
         self.services = Services(self, session)
@@ -340,6 +347,8 @@ class Daemon:
             threads=sorted(t.name for t in threading.enumerate()),
             backend_info=self.plugin.info(),
             backend_options={k: str(v) for k, v in cfg.devices.options.items()},
+            control_holder=loop.lease.holder,
+            lease_lapse_ms=loop.lease.lapse_s * 1e3,
         )
 
     def recording_metadata(self, client: str) -> dict[str, str]:

@@ -22,6 +22,11 @@ or random payload that happens to parse, is refused rather than run with default
 request, an unknown service, a bad value or a refused action gets an ``Error`` naming the field
 and a REJECTED event; nothing of it is applied. Error replies carry no key, so zenoh delivers
 them whatever the query's key: a wildcard such as ``srv/skill/*`` gets its answer too.
+
+With mutual TLS every service key ends in the querier's identity, ``srv/<service>/<name>``,
+which zenoh's access control lets only the certificate ``name`` use
+(``controller.security.access``): the daemon then knows who asks from the key, and refuses a
+request whose ``client`` says otherwise (docs/security.md, "Who is who").
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from google.protobuf.message import Message
 
 from controller.daemon.events import EventPublisher
 from controller.daemon.loop import LoopError
-from controller.daemon.requests import RequestError, decode_request
+from controller.daemon.requests import CLIENT_NAME, RequestError, decode_request
 from controller.daemon.skills.base import SkillSpecError
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import WireError, encoding_of
@@ -89,6 +94,7 @@ class Dispatcher:
     services: name (relative to ``prefix``) -> Service.
     events: Where REJECTED events go.
     extra_lanes: Lanes besides ``LANES`` that services name.
+    identity_in_key: Every key ends in the querier's identity (with mutual TLS).
     """
 
     def __init__(
@@ -98,8 +104,10 @@ class Dispatcher:
         services: Mapping[str, Service],
         events: EventPublisher,
         extra_lanes: Mapping[str, Lane] | None = None,
+        identity_in_key: bool = False,
     ) -> None:
         self._prefix = prefix
+        self._identity_in_key = identity_in_key
         self._services = dict(services)
         self._events = events
         lanes = LANES | dict(extra_lanes or {})
@@ -130,6 +138,16 @@ class Dispatcher:
                 reason = f"{key} is not a service key; services: {self._list()}"
                 self._answer_error(query, "srv/unknown", RequestError("key", reason))
                 continue
+            who = ""
+            if self._identity_in_key:
+                name, _, who = name.rpartition("/")
+                if not name or not CLIENT_NAME.fullmatch(who):
+                    reason = (
+                        f"{key}: with TLS a service key ends in the client's identity, "
+                        f"srv/<service>/<name>; services: {self._list()}"
+                    )
+                    self._answer_error(query, "srv/unknown", RequestError("key", reason))
+                    continue
             service = self._services.get(name)
             pool = self._pools[service.lane if service is not None else "quick"]
             if not pool.slots.acquire(blocking=False):
@@ -138,7 +156,7 @@ class Dispatcher:
                 )
                 continue
             try:
-                pool.executor.submit(self._handle, query, key, name, service, pool)
+                pool.executor.submit(self._handle, query, key, name, who, service, pool)
             except RuntimeError:  # the pool is shut down
                 pool.slots.release()
                 return
@@ -147,7 +165,13 @@ class Dispatcher:
         return ", ".join(self.names)
 
     def _handle(
-        self, query: zenoh.Query, key: str, name: str, service: Service | None, pool: _Pool
+        self,
+        query: zenoh.Query,
+        key: str,
+        name: str,
+        who: str,
+        service: Service | None,
+        pool: _Pool,
     ) -> None:
         source = f"srv/{name}" if service is not None else "srv/unknown"
         try:
@@ -156,6 +180,12 @@ class Dispatcher:
                     raise RequestError("service", f"no service {name!r}; services: {self._list()}")
                 payload = query.payload.to_bytes() if query.payload is not None else b""
                 request = decode_request(service.request, payload, query.encoding)
+                claimed = getattr(request, "client", "")
+                if who and claimed != who:
+                    raise RequestError(
+                        "client",
+                        f"{claimed[:100]!r}, but the key (and so the certificate) names {who}",
+                    )
                 reply = service.handler(request)
             except DriverError as exc:
                 self._answer_error(query, "", RequestError(getattr(exc, "field", ""), str(exc)))

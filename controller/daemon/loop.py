@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from controller.daemon.commands import CommandError, decode_stop, decode_twist
 from controller.daemon.events import EventPublisher, Kind
+from controller.daemon.lease import CommandLease, LeaseHeldError
 from controller.daemon.modes import CommandExecutor, Hold, Idle, Mode, Teach, Tick, TwistFollower
 from controller.daemon.publishers import StatePublisher, WrenchPublisher
 from controller.daemon.recorder import Recordings
@@ -105,6 +106,9 @@ class ControlLoop:
     default_deadline_s: Twist deadline when a command leaves it 0 [s].
     self_paced: Pace the ticks here, for a backend whose ``read_once`` does not wait (mock).
     wall_clock_ns: The wall clock that command stamps are judged by [ns] (tests stop it).
+    lease: The command lease (docs/protocol.md): who may move the arm.
+    identity_in_key: Twists arrive on ``cmd/twist/<name>``, the key naming the sender's
+        certificate (with mutual TLS; docs/security.md).
     """
 
     def __init__(
@@ -124,6 +128,8 @@ class ControlLoop:
         default_deadline_s: float,
         self_paced: bool = False,
         wall_clock_ns: Callable[[], int] = time.time_ns,
+        lease: CommandLease | None = None,
+        identity_in_key: bool = False,
     ) -> None:
         self.arm = arm
         self.force_torque = force_torque
@@ -139,6 +145,8 @@ class ControlLoop:
         self._default_deadline_s = default_deadline_s
         self.timing = LoopTiming(paced=paced)
         self.watchdog = CommandWatchdog()
+        self.lease = lease or CommandLease()
+        self._identity_in_key = identity_in_key
         self.runner = SkillRunner()
         self.mode = Mode.HOLD
         self._controller: Idle | Teach | Hold | TwistFollower | None = None
@@ -520,20 +528,21 @@ class ControlLoop:
     def _handle_command(
         self,
         source: str,
-        handler: Callable[[bytes, Any, Tick | None], None],
+        handler: Callable[[Any, Tick | None], None],
         sample: Any,
         tick: Tick | None,
     ) -> None:
         """Run one command's handler. Whatever a client sent, and whatever bug of ours it
         meets, it is rejected alone: it never counts toward ending the loop."""
         try:
-            handler(sample.payload.to_bytes(), sample.encoding, tick)
+            handler(sample, tick)
         except Exception as exc:
             self.events.reject(source, "payload", f"not applied: internal error {exc!r}")
 
-    def _on_stop(self, payload: bytes, encoding: Any, tick: Tick | None) -> None:
+    def _on_stop(self, sample: Any, tick: Tick | None) -> None:
+        payload = sample.payload.to_bytes()
         try:
-            reason = decode_stop(payload, encoding)
+            reason = decode_stop(payload, sample.encoding)
         except CommandError as exc:
             # Stopping is the safe reading of a garbled stop: stop, and say it was garbled.
             self.events.reject("cmd/stop", exc.field, f"{exc.reason}; stopped anyway")
@@ -543,12 +552,13 @@ class ControlLoop:
                 self._recordings.offer(self._stop_key, payload, round(self.now_s * 1e9))
         self.stop_motion(f"stop: {reason}" if reason else "stop")
 
-    def _on_twist(self, payload: bytes, encoding: Any, tick: Tick | None) -> None:
+    def _on_twist(self, sample: Any, tick: Tick | None) -> None:
         cfg = self.safety.config
+        payload = sample.payload.to_bytes()
         try:
             target = decode_twist(
                 payload,
-                encoding,
+                sample.encoding,
                 cfg.max_linear_speed_m_per_s,
                 cfg.max_angular_speed_rad_per_s,
                 self._default_deadline_s,
@@ -587,7 +597,9 @@ class ControlLoop:
             )
             return
         now = tick.state.time_s
-        refusal = self.watchdog.refusal(target.client, target.seq, now)
+        refusal = self._claim(target.client, sample) or self.watchdog.refusal(
+            target.client, target.seq, now
+        )
         if refusal is not None:
             self.events.reject("cmd/twist", *refusal, ids)
             return
@@ -604,6 +616,20 @@ class ControlLoop:
         self._latency_stamp_ns = target.stamp_ns
         if self._recordings.active:
             self._recordings.offer(self._twist_key, payload, round(now * 1e9))
+
+    def _claim(self, client: str, sample: Any) -> tuple[str, str] | None:
+        """(field, reason) why ``client`` may not move the arm now: the key names another
+        certificate (with TLS), or another client holds the command lease; else None, and
+        the lease, if ``client`` holds it, is renewed."""
+        if self._identity_in_key:
+            who = str(sample.key_expr).rpartition("/")[2]
+            if client != who:
+                return "client", f"{client!r}, but the key (and so the certificate) names {who}"
+        try:
+            self.lease.command(client)
+        except LeaseHeldError as exc:
+            return exc.field, exc.reason
+        return None
 
     def stop_motion(self, reason: str) -> None:
         """End any skill or twist and hold where the robot is (loop thread)."""

@@ -6,6 +6,10 @@ the loop thread through ``ControlLoop.call``, with a bounded wait: a request the
 taken by then is withdrawn, never applied late. docs/protocol.md lists every service with its
 fields and lane; recordings are in ``recording_services``, and a backend plug-in adds services
 of its own (``controller.daemon.plugins``).
+
+The commands that move the arm (``mode``, ``skill/start``, a gripper move) are refused while
+another client holds the command lease (``controller.daemon.lease``); the check runs on the
+loop thread with the action, so no ``control/acquire`` slips in between. Stops never are.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import zenoh
 from controller.daemon.dispatch import Dispatcher, Handler, Lane, Service
 from controller.daemon.events import Kind
 from controller.daemon.gripper import GripperCommand
+from controller.daemon.lease import LeaseHeldError
 from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import REQUESTABLE_MODES, Mode
 from controller.daemon.recording_services import LOOP_TIMEOUT_S, RecordingServices, status_reply
@@ -83,6 +88,8 @@ class Services:
         self.recording = RecordingServices(daemon)
         self._operator_done = threading.Event()
         self._operator_asked = False
+        #: (id, client) of the last skill started: who the running skill belongs to.
+        self._skill_owner = ("", "")
         handlers: dict[str, tuple[Handler, str]] = {
             "info": (self.info, "quick"),
             "time": (self.time, "quick"),
@@ -96,6 +103,8 @@ class Services:
             "ft/bias": (self.ft_bias, "slow"),
             "world/reset": (self.world_reset, "slow"),
             "operator/done": (self.operator_done, "quick"),
+            "control/acquire": (self.control_acquire, "quick"),
+            "control/release": (self.control_release, "quick"),
             **self.recording.handlers(),
         }
         services = {
@@ -112,6 +121,7 @@ class Services:
             services | plugin_services,
             daemon.events,
             extra_lanes={"gripper": GRIPPER_LANE},
+            identity_in_key=daemon.config.transport.tls is not None,
         )
 
     @property
@@ -161,7 +171,12 @@ class Services:
     # -- motion -------------------------------------------------------------------------------
     def mode(self, request: pb.ModeRequest) -> pb.ModeReply:
         mode = Mode(choice(request.mode, "mode", [m.value for m in REQUESTABLE_MODES]))
-        answer = self.loop.call(lambda loop: loop.request_mode(mode), LOOP_TIMEOUT_S)
+
+        def switch(loop: ControlLoop) -> dict[str, Any]:
+            loop.lease.command(request.client)
+            return loop.request_mode(mode)
+
+        answer = self.loop.call(switch, LOOP_TIMEOUT_S)
         return pb.ModeReply(mode=answer["mode"])
 
     def stop(self, request: pb.StopRequest) -> pb.StopReply:
@@ -185,8 +200,18 @@ class Services:
             plan = build_skill(spec)
         except SkillSpecError as exc:
             raise SkillSpecError(f"skill.{exc.field}", exc.reason) from None
+        client = request.client
+
+        def start(loop: ControlLoop) -> dict[str, Any]:
+            loop.lease.command(client)
+            answer: dict[str, Any] = loop.start_skill(plan)
+            skill_id = answer["id"]
+            self._skill_owner = (skill_id, client)
+            loop.lease.hold_while(client, lambda: loop.runner.active_id == skill_id)
+            return answer
+
         try:
-            answer = self.loop.call(lambda loop: loop.start_skill(plan), LOOP_TIMEOUT_S)
+            answer = self.loop.call(start, LOOP_TIMEOUT_S)
         except LoopError as exc:
             if exc.origin == "SkillSpecError":  # the skill's own start() refused its params
                 raise SkillSpecError(f"skill.params.{exc.field}", exc.reason) from None
@@ -239,6 +264,10 @@ class Services:
         )
         finished = threading.Event()
         outcome: dict[str, Any] = {}
+        lease = self.loop.lease
+        lease.command(request.client)
+        until = time.monotonic() + command.timeout_s + 5.0
+        lease.hold_while(request.client, lambda: not finished.is_set() and time.monotonic() < until)
 
         def done(ok: bool, state: dict[str, Any], error: str) -> None:
             outcome.update(ok=ok, state=state, error=error)
@@ -247,6 +276,7 @@ class Services:
         try:
             service.submit(command, done)
         except queue.Full:
+            finished.set()
             raise RequestError("action", "the gripper is busy: four commands are waiting") from None
         if not finished.wait(command.timeout_s + 5.0):
             raise RequestError(
@@ -255,6 +285,36 @@ class Services:
         if outcome["error"]:
             raise RequestError("action", outcome["error"])
         return _gripper_reply(bool(outcome["ok"]), outcome["state"])
+
+    # -- the command lease ----------------------------------------------------------------------
+    def control_acquire(self, request: pb.ControlAcquireRequest) -> pb.ControlAcquireReply:
+        """Take the command lease (or renew it). Refused while another client holds it, and
+        while another client's motion is under way without it: its live twist stream, or a
+        skill it started."""
+        client = request.client
+
+        def acquire(loop: ControlLoop) -> pb.ControlAcquireReply:
+            watchdog = loop.watchdog
+            if watchdog.live(loop.now_s) and watchdog.owner and watchdog.owner != client:
+                raise LeaseHeldError(watchdog.owner, 0.0, "its twist stream is live")
+            skill_id, owner = self._skill_owner
+            running = loop.runner.active_id
+            if running and running == skill_id and owner != client:
+                raise LeaseHeldError(owner, 0.0, f"its skill {skill_id} runs")
+            grant = loop.lease.acquire(client)
+            if running and running == skill_id:
+                loop.lease.hold_while(client, lambda: loop.runner.active_id == skill_id)
+            return pb.ControlAcquireReply(
+                holder=grant.holder, lapse_ms=grant.lapse_s * 1e3, renewed=grant.renewed
+            )
+
+        reply: pb.ControlAcquireReply = self.loop.call(acquire, LOOP_TIMEOUT_S)
+        return reply
+
+    def control_release(self, request: pb.ControlReleaseRequest) -> pb.ControlReleaseReply:
+        lease = self.loop.lease
+        released = lease.release(request.client)
+        return pb.ControlReleaseReply(released=released, holder=lease.holder)
 
     # -- sensors --------------------------------------------------------------------------------
     def ft_bias(self, request: pb.FtBiasRequest) -> pb.FtBiasReply:

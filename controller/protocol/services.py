@@ -28,4 +28,6 @@ SERVICES: dict[str, tuple[type[Message], type[Message]]] = {
     "record/stop": (pb.RecordStopRequest, pb.RecordingSummary),
     "record/status": (pb.RecordStatusRequest, pb.RecordStatusReply),
     "record/fetch": (pb.RecordFetchRequest, pb.RecordFetchReply),
+    "control/acquire": (pb.ControlAcquireRequest, pb.ControlAcquireReply),
+    "control/release": (pb.ControlReleaseRequest, pb.ControlReleaseReply),
 }

@@ -177,7 +177,7 @@ class InfoRequest(_message.Message):
     def __init__(self, client: _Optional[str] = ...) -> None: ...
 
 class InfoReply(_message.Message):
-    __slots__ = ("protocol", "robot", "pid", "uptime_s", "backends", "mode", "modes", "active_skill", "skills", "services", "topics", "key_prefix", "state_rate_hz", "default_deadline_ms", "safety", "force_limit_active", "camera_started", "recordings", "record_dir", "clients", "transport", "threads", "backend_info", "backend_options")
+    __slots__ = ("protocol", "robot", "pid", "uptime_s", "backends", "mode", "modes", "active_skill", "skills", "services", "topics", "key_prefix", "state_rate_hz", "default_deadline_ms", "safety", "force_limit_active", "camera_started", "recordings", "record_dir", "clients", "transport", "threads", "backend_info", "backend_options", "control_holder", "lease_lapse_ms")
     class BackendsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -230,6 +230,8 @@ class InfoReply(_message.Message):
     THREADS_FIELD_NUMBER: _ClassVar[int]
     BACKEND_INFO_FIELD_NUMBER: _ClassVar[int]
     BACKEND_OPTIONS_FIELD_NUMBER: _ClassVar[int]
+    CONTROL_HOLDER_FIELD_NUMBER: _ClassVar[int]
+    LEASE_LAPSE_MS_FIELD_NUMBER: _ClassVar[int]
     protocol: str
     robot: str
     pid: int
@@ -254,7 +256,9 @@ class InfoReply(_message.Message):
     threads: _containers.RepeatedScalarFieldContainer[str]
     backend_info: _containers.ScalarMap[str, str]
     backend_options: _containers.ScalarMap[str, str]
-    def __init__(self, protocol: _Optional[str] = ..., robot: _Optional[str] = ..., pid: _Optional[int] = ..., uptime_s: _Optional[float] = ..., backends: _Optional[_Mapping[str, str]] = ..., mode: _Optional[str] = ..., modes: _Optional[_Iterable[str]] = ..., active_skill: _Optional[str] = ..., skills: _Optional[_Iterable[str]] = ..., services: _Optional[_Iterable[str]] = ..., topics: _Optional[_Mapping[str, str]] = ..., key_prefix: _Optional[str] = ..., state_rate_hz: _Optional[float] = ..., default_deadline_ms: _Optional[float] = ..., safety: _Optional[_Union[SafetyLimits, _Mapping]] = ..., force_limit_active: _Optional[bool] = ..., camera_started: _Optional[bool] = ..., recordings: _Optional[_Iterable[_Union[RecordingStatus, _Mapping]]] = ..., record_dir: _Optional[str] = ..., clients: _Optional[_Iterable[str]] = ..., transport: _Optional[_Union[TransportInfo, _Mapping]] = ..., threads: _Optional[_Iterable[str]] = ..., backend_info: _Optional[_Mapping[str, str]] = ..., backend_options: _Optional[_Mapping[str, str]] = ...) -> None: ...
+    control_holder: str
+    lease_lapse_ms: float
+    def __init__(self, protocol: _Optional[str] = ..., robot: _Optional[str] = ..., pid: _Optional[int] = ..., uptime_s: _Optional[float] = ..., backends: _Optional[_Mapping[str, str]] = ..., mode: _Optional[str] = ..., modes: _Optional[_Iterable[str]] = ..., active_skill: _Optional[str] = ..., skills: _Optional[_Iterable[str]] = ..., services: _Optional[_Iterable[str]] = ..., topics: _Optional[_Mapping[str, str]] = ..., key_prefix: _Optional[str] = ..., state_rate_hz: _Optional[float] = ..., default_deadline_ms: _Optional[float] = ..., safety: _Optional[_Union[SafetyLimits, _Mapping]] = ..., force_limit_active: _Optional[bool] = ..., camera_started: _Optional[bool] = ..., recordings: _Optional[_Iterable[_Union[RecordingStatus, _Mapping]]] = ..., record_dir: _Optional[str] = ..., clients: _Optional[_Iterable[str]] = ..., transport: _Optional[_Union[TransportInfo, _Mapping]] = ..., threads: _Optional[_Iterable[str]] = ..., backend_info: _Optional[_Mapping[str, str]] = ..., backend_options: _Optional[_Mapping[str, str]] = ..., control_holder: _Optional[str] = ..., lease_lapse_ms: _Optional[float] = ...) -> None: ...
 
 class SafetyLimits(_message.Message):
     __slots__ = ("joint_margin_rad", "joint_stop_margin_rad", "velocity_stop_fraction", "torque_fraction", "workspace_lower_m", "workspace_upper_m", "workspace_margin_m", "workspace_stop_m", "max_force_n", "max_linear_speed_m_per_s", "max_angular_speed_rad_per_s")
@@ -697,3 +701,33 @@ class OperatorDoneReply(_message.Message):
     WAS_ASKED_FIELD_NUMBER: _ClassVar[int]
     was_asked: bool
     def __init__(self, was_asked: _Optional[bool] = ...) -> None: ...
+
+class ControlAcquireRequest(_message.Message):
+    __slots__ = ("client",)
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    client: str
+    def __init__(self, client: _Optional[str] = ...) -> None: ...
+
+class ControlAcquireReply(_message.Message):
+    __slots__ = ("holder", "lapse_ms", "renewed")
+    HOLDER_FIELD_NUMBER: _ClassVar[int]
+    LAPSE_MS_FIELD_NUMBER: _ClassVar[int]
+    RENEWED_FIELD_NUMBER: _ClassVar[int]
+    holder: str
+    lapse_ms: float
+    renewed: bool
+    def __init__(self, holder: _Optional[str] = ..., lapse_ms: _Optional[float] = ..., renewed: _Optional[bool] = ...) -> None: ...
+
+class ControlReleaseRequest(_message.Message):
+    __slots__ = ("client",)
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    client: str
+    def __init__(self, client: _Optional[str] = ...) -> None: ...
+
+class ControlReleaseReply(_message.Message):
+    __slots__ = ("released", "holder")
+    RELEASED_FIELD_NUMBER: _ClassVar[int]
+    HOLDER_FIELD_NUMBER: _ClassVar[int]
+    released: bool
+    holder: str
+    def __init__(self, released: _Optional[bool] = ..., holder: _Optional[str] = ...) -> None: ...

@@ -10,6 +10,12 @@ Every listed identity may stop the robot (``cmd/stop``, ``srv/stop``); an identi
 not listed, or a peer without a certificate from the lab's CA, may do nothing: the rules
 deny by default. zenoh applies them to every message that crosses the daemon's links, so a
 refused put or query never reaches the daemon's code.
+
+Each identity's rules name its own keys: with TLS a client queries ``srv/<service>/<name>``
+and streams on ``cmd/twist/<name>``, and only the certificate ``name`` may use keys ending
+in ``name``. So the daemon reads who sends from the key, and zenoh vouches for it (zenoh
+hands the daemon no peer certificate): the command lease names certificates, not claims
+(docs/security.md, "Who is who").
 """
 
 from __future__ import annotations
@@ -83,30 +89,36 @@ def acl_config(
     prefix: str, access: Mapping[str, frozenset[str]], read_only: Sequence[str] = ()
 ) -> dict[str, Any]:
     """zenoh's ``access_control`` section for a daemon whose keys are under ``prefix``;
-    ``read_only`` are a plug-in's services that observers may query too."""
+    ``read_only`` are a plug-in's services that observers may query too. Rule ids are
+    ``<right>/<identity>`` for the rules that name an identity's own keys."""
     everything = [f"{prefix}/**", f"{prefix}/@alive/**"]
     rules: list[dict[str, Any]] = [
         # What the daemon sends and declares, to whoever may see it at all.
         _rule("to-clients", "egress", _ALL, everything),
         _rule("observe", "ingress", _DECLARE, everything),
         _rule("be-seen", "ingress", ["liveliness_token"], [f"{prefix}/@alive/client/*"]),
-        _rule(
-            "read",
-            "ingress",
-            ["query"],
-            [f"{prefix}/srv/{name}" for name in (*READ_ONLY, *read_only)],
-        ),
-        _rule("stop", "ingress", ["put", "query"], [f"{prefix}/cmd/stop", f"{prefix}/srv/stop"]),
-        _rule("command", "ingress", ["put", "query"], [f"{prefix}/cmd/**", f"{prefix}/srv/**"]),
     ]
     subjects = [{"id": name, "cert_common_names": [name]} for name in sorted(access)]
     policies = []
     for name, rights in sorted(access.items()):
-        chosen = ["to-clients", "be-seen", "stop"]
+        srv = f"{prefix}/srv"
+        rules.append(
+            _rule(
+                f"stop/{name}",
+                "ingress",
+                ["put", "query"],
+                [f"{prefix}/cmd/stop", f"{srv}/stop/{name}"],
+            )
+        )
+        chosen = ["to-clients", "be-seen", f"stop/{name}"]
         if rights & {"observe", "command"}:
-            chosen += ["observe", "read"]
+            read = [f"{srv}/{service}/{name}" for service in (*READ_ONLY, *read_only)]
+            rules.append(_rule(f"read/{name}", "ingress", ["query"], read))
+            chosen += ["observe", f"read/{name}"]
         if "command" in rights:
-            chosen.append("command")
+            own = [f"{prefix}/cmd/twist/{name}", f"{srv}/**/{name}"]
+            rules.append(_rule(f"command/{name}", "ingress", ["put", "query"], own))
+            chosen.append(f"command/{name}")
         policies.append({"id": name, "rules": chosen, "subjects": [name]})
     return {
         "enabled": True,

@@ -54,6 +54,19 @@ def identity(lab: Path, name: str) -> Identity:
     return found
 
 
+def common_name(certificate: Path) -> str:
+    """The common name of a PEM certificate: the identity zenoh's access control knows it
+    by. Raises ValueError for a file that is not one."""
+    try:
+        cert = x509.load_pem_x509_certificate(Path(certificate).read_bytes())
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{certificate}: not a readable PEM certificate ({exc})") from None
+    names = cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
+    if not names:
+        raise ValueError(f"{certificate}: the certificate has no common name")
+    return str(names[0].value)
+
+
 def check_name(name: str) -> str:
     if not NAME.fullmatch(name) or name == CA_NAME:
         raise ValueError(f"name: {name!r} must match {NAME.pattern} and not be {CA_NAME!r}")

@@ -110,3 +110,13 @@ def test_a_bad_file_is_named_with_its_field(
         load_daemon_file(path)
     assert error.value.field.startswith(field), error.value
     assert reason in str(error.value) and str(path) in str(error.value)
+
+
+def test_the_command_lease_lapse_is_configured_and_checked(tmp_path: Path) -> None:
+    default = build_daemon_config(None, Overrides(), default_backend="mock")
+    assert default.lease_lapse_s == pytest.approx(0.5)
+    text = '[backend]\nname = "mock"\n[control]\nlease_lapse_ms = 1500.0\n'
+    file = load_daemon_file(_write(tmp_path, text))
+    assert build_daemon_config(file, Overrides(), "mock").lease_lapse_s == pytest.approx(1.5)
+    with pytest.raises(ConfigError, match=r"control\.lease_lapse_ms"):
+        load_daemon_file(_write(tmp_path, text.replace("1500.0", "10.0")))

@@ -38,8 +38,14 @@ def test_rights_become_rules_that_deny_by_default(tmp_path: Path) -> None:
     rules = acl_config("tether/panda", load_access(tmp_path))
     assert rules["enabled"] and rules["default_permission"] == "deny"
     policies = {p["id"]: set(p["rules"]) for p in rules["policies"]}
-    assert "command" in policies["alice"] and "command" not in policies["bob"]
-    assert "stop" in policies["bob"] and "read" not in policies["bob"]  # listed: may stop only
+    assert "command/alice" in policies["alice"] and "command/bob" not in policies["bob"]
+    assert "stop/bob" in policies["bob"] and "read/bob" not in policies["bob"]  # may stop only
+    # Each identity's rules name keys that end in its own name: the daemon reads who asks
+    # from the key (docs/security.md, "Who is who").
+    keys = {r["id"]: r["key_exprs"] for r in rules["rules"]}
+    assert keys["command/alice"] == ["tether/panda/cmd/twist/alice", "tether/panda/srv/**/alice"]
+    assert keys["stop/bob"] == ["tether/panda/cmd/stop", "tether/panda/srv/stop/bob"]
+    assert "tether/panda/srv/info/alice" in keys["read/alice"]
     (tmp_path / "access.toml").write_text('[identities]\nalice = ["root"]\n')
     with pytest.raises(ValueError, match="rights are a list of observe, command"):
         load_access(tmp_path)

@@ -56,6 +56,8 @@ CLIENT = textwrap.dedent(
         ("record/fetch", pb.RecordFetchRequest(name="proto.mcap"), pb.RecordFetchReply),
         ("world/reset", pb.WorldResetRequest(reason="from the .proto"), pb.WorldResetReply),
         ("operator/done", pb.OperatorDoneRequest(), pb.OperatorDoneReply),
+        ("control/acquire", pb.ControlAcquireRequest(), pb.ControlAcquireReply),
+        ("control/release", pb.ControlReleaseRequest(), pb.ControlReleaseReply),
         ("sim/reset", spb.ResetRequest(seed=2), spb.SceneReply),
         ("sim/scene", spb.SceneRequest(), spb.SceneReply),
         ("sim/demonstrator", spb.DemonstratorRequest(), spb.DemonstratorReply),

@@ -1,7 +1,8 @@
 """Who may command the robot: a lab's mutual TLS and access control on a sim daemon. Peers
 without a certificate, with one from another lab's CA, or listed only to observe, send
 twists and service queries; nothing of them is applied, and the arm stays where it is. The
-lab's commanding identity moves it; any listed identity may stop it."""
+lab's commanding identity moves it; any listed identity may stop it. Two commanding
+identities share the arm through the command lease, each known by its certificate."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ from controller.security.access import grant
 from controller.security.certs import identity, init_lab, issue
 from controller.transport import TlsSettings, TransportConfig
 from sim.plugin import sim_pb2 as spb
-from tests.integration.conftest import settle, stream_twist, wait_for
+from tests.integration.conftest import put_until_event, settle, stream_twist, wait_for
+from tests.integration.lease_checks import check_the_lease
 from tether.daemon_process import DaemonProcess, free_endpoint
 
 TWIST = encoding_of(pb.TwistCommand)
@@ -50,7 +52,7 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Lab]:
     path, other = tmp_path_factory.mktemp("lab"), tmp_path_factory.mktemp("other-lab")
     init_lab(path)
     issue(path, "robot-pc", ["127.0.0.1"])
-    for name, rights in (("alice", ["command"]), ("bob", ["observe"])):
+    for name, rights in (("alice", ["command"]), ("bob", ["observe"]), ("carol", ["command"])):
         issue(path, name)
         grant(path, name, rights)
     init_lab(other)
@@ -69,6 +71,12 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Lab]:
 @pytest.fixture
 def alice(lab: Lab) -> Iterator[TetherClient]:
     with TetherClient(transport=lab.transport("alice"), name="alice") as client:
+        yield client
+
+
+@pytest.fixture
+def carol(lab: Lab) -> Iterator[TetherClient]:
+    with TetherClient(transport=lab.transport("carol")) as client:  # named by its certificate
         yield client
 
 
@@ -146,7 +154,8 @@ def test_an_observer_sees_and_may_stop_but_not_move(lab: Lab, alice: TetherClien
 
 def test_the_commanding_identity_moves_the_arm(lab: Lab, alice: TetherClient) -> None:
     start = settle(alice).position_m
-    stream_twist(alice, [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], seconds=0.5)
+    # 30 mm asked for; 5 mm is enough to tell that it moved, on a loaded host too.
+    stream_twist(alice, [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], seconds=1.0)
     wait_for(lambda: alice.state().mode == "hold", 5.0, "hold after the stream")
     assert settle(alice).position_m[1] - start[1] > 0.005
     with pytest.raises(RequestRejectedError):  # an authorised but bad request: refused, named
@@ -163,3 +172,55 @@ def test_a_real_robot_listens_beyond_loopback_only_with_tls() -> None:
     mixed = TransportConfig(listen=("tls/0.0.0.0:7447", "tcp/0.0.0.0:7448"), tls=tls)
     with pytest.raises(ValueError, match="tls/ endpoints only"):
         check_exposure(mixed, real_devices=True)
+
+
+def test_the_command_lease_names_certificates(
+    lab: Lab, alice: TetherClient, carol: TetherClient
+) -> None:
+    """Carol, who may command too, is refused "controlled by alice" while alice holds the
+    lease, may stop, and gets control after the release and after a lapse."""
+    assert carol.name == "carol"
+    check_the_lease(alice, carol)
+
+
+def test_no_client_speaks_for_another_certificate(
+    lab: Lab, alice: TetherClient, carol: TetherClient
+) -> None:
+    """A client is its certificate: the daemon reads who asks from the key, which only that
+    certificate may use, and refuses a message whose client field says otherwise."""
+    with TetherClient(transport=lab.transport("carol"), name="alice") as claimed:
+        assert claimed.name == "carol"  # with TLS a client is its certificate
+    prefix = alice.keys.prefix
+    with alice.control():
+        # On her own key, carol claiming to be alice: refused, naming her certificate.
+        claim = pb.ControlAcquireRequest(client="alice").SerializeToString()
+        with pytest.raises(RequestRejectedError, match="names carol"):
+            carol.call_raw(
+                "control/acquire",
+                claim,
+                encoding_of(pb.ControlAcquireRequest),
+                pb.ControlAcquireReply,
+            )
+        twist = pb.TwistCommand(seq=1, twist=[0, 0.03, 0, 0, 0, 0], deadline_ms=100, client="alice")
+        twist.stamp.FromNanoseconds(time.time_ns() + carol.clock_offset_ns())
+        with carol.events() as events:
+            refused = put_until_event(
+                carol,
+                events,
+                f"{prefix}/cmd/twist/carol",
+                twist.SerializeToString(),
+                lambda e: e.kind == "REJECTED" and "names carol" in e.message,
+                encoding=TWIST,
+            )
+        assert refused.details["field"] == "client"
+        # On alice's keys: refused by the access control, never reaching the daemon.
+        release = pb.ControlReleaseRequest(client="alice")
+        replies = carol.session.get(
+            f"{prefix}/srv/control/release/alice",
+            payload=release.SerializeToString(),
+            encoding=encoding_of(pb.ControlReleaseRequest),
+            timeout=1.0,
+        )
+        assert not list(replies)
+        assert alice.info().control_holder == "alice"
+        assert alice.state().mode == "hold"
