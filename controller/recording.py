@@ -220,7 +220,7 @@ def damaged(path: str | Path, exc: BaseException) -> RecordingError:
     """The RecordingError for a file whose insides the reader could not make sense of.
 
     Besides the mcap library's McapError, reading a damaged file raises (found by fuzzing,
-    tests/test_fuzz_decoders.py) zstd's and lz4's errors for a corrupt chunk, protobuf's
+    tests/fuzz/test_recordings.py) zstd's and lz4's errors for a corrupt chunk, protobuf's
     DecodeError or a TypeError for a corrupt schema, struct.error, OverflowError, MemoryError
     or OSError for a length field past the file (or past memory), KeyError for an index that
     names no record, UnicodeDecodeError for a name that is not UTF-8: each means "damaged"."""

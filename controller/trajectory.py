@@ -22,6 +22,11 @@ from drivers.spec_error import SpecError
 _Rows3 = list[Annotated[list[Finite], Field(min_length=3, max_length=3)]]
 _Rows4 = list[Annotated[list[Finite], Field(min_length=4, max_length=4)]]
 _Rows6 = list[Annotated[list[Finite], Field(min_length=6, max_length=6)]]
+#: The longest trajectory a document may describe [s]. It is resampled at the loop period
+#: when built, so its duration is memory: 300 s at 1 kHz is ~50 MB of samples, while a finite
+#: but absurd duration (1e6 s) asked for gigabytes and could take the daemon down
+#: (docs/architecture.md, "Untrusted input": what a client sends never ends the loop).
+MAX_DURATION_S = 300.0
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,9 @@ class TrajectoryDoc(Model):
         times = np.array(self.times_s)
         if not (np.diff(times) > 0).all():
             raise SpecError("times_s", "times must increase strictly")
+        span = self.times_s[-1] - self.times_s[0]  # Python floats: inf, not a warning
+        if span > MAX_DURATION_S:
+            raise SpecError("times_s", f"spans {span:g} s; at most {MAX_DURATION_S:g} s")
         for key in ("positions", "quaternions", "wrenches"):
             rows = getattr(self, key)
             if rows is not None and len(rows) != len(times):

@@ -135,18 +135,24 @@ class HardwareConfig:
         return self.device(kind).create()
 
 
-def load_hardware_config(path: str | Path, validate: bool = True) -> HardwareConfig:
-    """Read and check a ``robot.toml``. Raises ConfigError naming the first bad field and
-    the file."""
-    path = Path(path)
+def read_toml(path: Path) -> dict[str, Any]:
+    """The TOML document at ``path``; ConfigError naming the file if it cannot be read, is
+    not UTF-8 or is not TOML."""
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ConfigError("", f"cannot read: {exc.strerror or exc}", path) from None
     except UnicodeDecodeError as exc:
         raise ConfigError("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("", f"not valid TOML: {exc}", path) from None
+
+
+def load_hardware_config(path: str | Path, validate: bool = True) -> HardwareConfig:
+    """Read and check a ``robot.toml``. Raises ConfigError naming the first bad field and
+    the file."""
+    path = Path(path)
+    data = read_toml(path)
     try:
         return parse_hardware_config(data, str(path), validate)
     except ConfigError as exc:

@@ -105,7 +105,13 @@ def load_demonstration(path: str | Path, robot: str = "panda") -> Demonstration:
             _check_type(path, record.topic, msg, expected[record.topic])
             checked.add(msg.DESCRIPTOR)
         if record.topic == keys.state:
-            pose = pose_from_msg(msg.ee_pose)
+            try:
+                pose = pose_from_msg(msg.ee_pose)
+            except ValueError as exc:  # no orientation at all: a zero quaternion
+                raise RecordingError(
+                    f"{path}: the {record.topic} message logged at {record.log_time_ns} ns "
+                    f"has no usable end-effector pose ({exc})"
+                ) from None
             state_log_ns.append(record.log_time_ns)
             times.append(msg.header.time_s)
             positions.append(pose[:3, 3])
@@ -193,5 +199,10 @@ def color_frames(path: str | Path, robot: str = "panda") -> Iterator[tuple[int, 
     topic = Keys(robot).camera("wrist", "color")
     for record in read_messages(path, [topic]):
         msg = record.message
+        if len(msg.data) != msg.height * msg.width * 3:
+            raise RecordingError(
+                f"{path}: the {topic} frame logged at {record.log_time_ns} ns holds "
+                f"{len(msg.data)} bytes, not {msg.width}x{msg.height} rgb8"
+            )
         image = np.frombuffer(msg.data, dtype=np.uint8).reshape(msg.height, msg.width, 3)
         yield record.log_time_ns, image

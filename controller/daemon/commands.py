@@ -27,6 +27,9 @@ M = TypeVar("M", pb.TwistCommand, pb.StopCommand)
 #: Deadline used when a command leaves it 0 [s], and the longest a client may ask for [s].
 DEFAULT_DEADLINE_S = 0.100
 MAX_DEADLINE_S = 1.0
+#: The largest command the loop parses [bytes]: a twist or a stop is well under 200 bytes,
+#: and a megabyte one would stall the 1 kHz tick for ~0.1 s just in the parsing.
+MAX_COMMAND_BYTES = 4096
 
 
 class CommandError(WireError):
@@ -53,6 +56,8 @@ class TwistTarget:
 
 
 def _message(cls: type[M], payload: bytes, encoding: zenoh.Encoding | None) -> M:
+    if len(payload) > MAX_COMMAND_BYTES:  # refused before parsing: this runs on the loop
+        raise CommandError("payload", f"{len(payload)} bytes; at most {MAX_COMMAND_BYTES}")
     try:
         return parse(cls, payload, encoding)
     except WireError as exc:
@@ -74,9 +79,9 @@ def decode_twist(
         raise CommandError("seq", "must be at least 1 and increase within the stream")
     if not msg.HasField("stamp"):
         raise CommandError("stamp", "missing: the time of sending on the daemon's clock")
+    if len(msg.twist) != 6:
+        raise CommandError("twist", f"expected 6 values [vx vy vz wx wy wz], got {len(msg.twist)}")
     values = list(msg.twist)
-    if len(values) != 6:
-        raise CommandError("twist", f"expected 6 values [vx vy vz wx wy wz], got {len(values)}")
     for i, v in enumerate(values):
         if not math.isfinite(v):
             raise CommandError(f"twist[{i}]", f"not finite ({v})")

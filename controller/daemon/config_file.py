@@ -44,7 +44,6 @@ field and the file.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -59,7 +58,7 @@ from controller.protocol.keys import Keys
 from controller.security.access import acl_config, load_access
 from controller.security.certs import default_lab, identity
 from controller.transport import TlsSettings, TransportConfig
-from drivers.config import DEVICE_KINDS, ConfigError
+from drivers.config import DEVICE_KINDS, ConfigError, read_toml
 from drivers.schema import Finite, Flag, Integer, Model, Text, limits, validate
 
 #: The sections that belong to the daemon, not to the devices.
@@ -154,12 +153,7 @@ def load_daemon_file(path: str | Path) -> DaemonFile:
     """Read and check the daemon sections of ``path`` (the device tables are checked when
     the devices are opened, by ``drivers.config``). Raises ConfigError naming the field."""
     path = Path(path)
-    try:
-        data: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("", f"cannot read: {exc.strerror or exc}", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("", f"not valid TOML: {exc}", path) from None
+    data = read_toml(path)
     daemon = {k: data[k] for k in DAEMON_SECTIONS if k in data}
     sections = validate(DaemonSections, daemon, ConfigError, source=path)
     has_devices = any(kind in data for kind in DEVICE_KINDS)
@@ -176,7 +170,7 @@ def load_daemon_file(path: str | Path) -> DaemonFile:
 
 def hardware_tables(path: Path) -> dict[str, Any]:
     """The robot.toml part of a daemon file: everything but the daemon's sections."""
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data = read_toml(path)
     return {k: v for k, v in data.items() if k not in DAEMON_SECTIONS}
 
 

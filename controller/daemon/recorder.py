@@ -204,18 +204,29 @@ class Recordings:
         """Take the recording at ``path`` (or the only one running) off the topics, at once;
         the caller finishes it with ``close``."""
         with self._lock:
-            if path is None:
-                if len(self._by_path) != 1:
-                    raise ValueError(
-                        f"path: {len(self._by_path)} recordings running; name the one to stop"
-                    )
-                path = next(iter(self._by_path))
-            recorder = self._by_path.pop(path, None)
-            if recorder is None:
-                running = ", ".join(self._by_path) or "none"
-                raise ValueError(f"path: not recording to {path} (running: {running})")
+            recorder = self._by_path.pop(self._running(path))
             self._active = tuple(self._by_path.values())
         return recorder
+
+    def check_running(self, path: str | None = None) -> None:
+        """Raise the ValueError ``detach`` would, without taking anything off: a stop that
+        waits for its time learns at once that there is nothing to stop."""
+        with self._lock:
+            self._running(path)
+
+    def _running(self, path: str | None) -> str:
+        """The path of the recording at ``path`` (or of the only one running); ValueError
+        if there is none. Under the lock."""
+        if path is None:
+            if len(self._by_path) != 1:
+                raise ValueError(
+                    f"path: {len(self._by_path)} recordings running; name the one to stop"
+                )
+            return next(iter(self._by_path))
+        if path not in self._by_path:
+            running = ", ".join(self._by_path) or "none"
+            raise ValueError(f"path: not recording to {path} (running: {running})")
+        return path
 
     def stop(
         self, path: str | None = None, metadata: Mapping[str, Mapping[str, str]] | None = None

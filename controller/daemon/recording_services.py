@@ -139,6 +139,7 @@ class RecordingServices:
             if at_time is None:
                 summary = self.daemon.recordings.stop(path, records)
             else:  # stop on the device clock: what is recorded does not hang on this request
+                self.daemon.recordings.check_running(path)  # nothing to wait for: say so now
                 summary = self._detach_at(path, float(at_time)).close(metadata=records)
         except ValueError as exc:
             raise RequestError("name", str(exc).removeprefix("path: ")) from None

@@ -115,7 +115,11 @@ def load_spec(scene: str | Path) -> MechanismSpec:
                 "or a .toml spec file",
             )
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MechanismSpecError("", f"cannot read: {exc.strerror or exc}", path) from None
+    except UnicodeDecodeError as exc:
+        raise MechanismSpecError("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
     except tomllib.TOMLDecodeError as exc:
         raise MechanismSpecError("", f"not valid TOML: {exc}", path) from None
     name = text if path.parent == SPECS_DIR else path.stem

@@ -96,14 +96,21 @@ def test_far_or_pending_stops_at_a_time_never_lock_up_the_services(
         with pytest.raises(RequestRejectedError) as far:
             robot.call("record/stop", pb.RecordStopRequest(at_time_s=1e9), pb.RecordingSummary, 2.0)
         assert far.value.field == "at_time_s"
+    # A stop at a time, with nothing recording, says so at once instead of waiting for it.
+    began = time.monotonic()
+    with pytest.raises(RequestRejectedError, match="0 recordings running"):
+        soon = robot.state().time_s + 4.0
+        robot.call("record/stop", pb.RecordStopRequest(at_time_s=soon), pb.RecordingSummary)
+    assert time.monotonic() - began < 1.0
     # Valid stops at a device time a few seconds ahead wait in the slow lane; they fill it,
     # and the rest of the daemon answers at once all the same.
+    robot.start_recording("lane.mcap", ["state"])
     soon = robot.state().time_s + 4.0
     answers: list[str] = []
 
     def stop_later() -> None:
         try:
-            request = pb.RecordStopRequest(at_time_s=soon)
+            request = pb.RecordStopRequest(name="lane.mcap", at_time_s=soon)
             robot.call("record/stop", request, pb.RecordingSummary, 20.0)
             answers.append("ok")
         except RequestRejectedError as exc:
@@ -121,7 +128,8 @@ def test_far_or_pending_stops_at_a_time_never_lock_up_the_services(
         thread.join(20.0)
     assert len(answers) == 8
     assert sum("busy" in a for a in answers) == 2  # the lane takes 6 at once
-    assert sum("0 recordings running" in a for a in answers) == 6  # each says what it found
+    assert answers.count("ok") == 1  # one stop took it; the others say what they found
+    assert sum("not recording to" in a for a in answers) == 5
 
 
 def test_a_request_put_on_cmd_twist_moves_nothing(

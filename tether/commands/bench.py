@@ -34,6 +34,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     latency.add_argument("--seconds", type=float, default=5.0, help="measured wall time [s]")
     latency.add_argument("--json", action="store_true", help="print one JSON object")
     latency.set_defaults(run=_run_latency)
+    fuzz = names.add_parser(
+        "fuzz", help="fuzzed payloads on every key of a daemon: crashes, unanswered, misapplied"
+    )
+    fuzz.add_argument("--count", type=int, default=100_000, help="payloads to send")
+    fuzz.add_argument("--rate-hz", type=float, default=250.0, help="payloads per second, at most")
+    fuzz.add_argument("--seed", type=int, default=0, help="seed of the payload generator")
+    fuzz.add_argument("--timeout-s", type=float, default=10.0, help="each query's timeout [s]")
+    fuzz.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        help="fuzz the daemon here (default: a sim daemon of its own)",
+    )
+    fuzz.add_argument("--idle-s", type=float, default=5.0, help="idle window measured first [s]")
+    fuzz.add_argument("--no-floor", action="store_true", help="skip the host floor measurement")
+    fuzz.add_argument("--json", action="store_true", help="print one JSON object")
+    fuzz.set_defaults(run=_run_fuzz)
 
 
 def _print(result: dict[str, object], as_json: bool) -> None:
@@ -85,3 +101,28 @@ def _run_sim(args: argparse.Namespace) -> int:
         raise ValueError(f"--seconds: {args.seconds} outside (0, 3600]")
     _print(run_sim_bench(args.seconds, args.scene), args.json)
     return 0
+
+
+def _run_fuzz(args: argparse.Namespace) -> int:
+    from tether.bench.fuzz import run_fuzz_bench, table
+
+    if not 1 <= args.count <= 10_000_000:
+        raise ValueError(f"--count: {args.count} outside [1, 10000000]")
+    if not 0 < args.rate_hz <= 10_000:
+        raise ValueError(f"--rate-hz: {args.rate_hz} outside (0, 10000]")
+    if not 0 < args.timeout_s <= 60:
+        raise ValueError(f"--timeout-s: {args.timeout_s} outside (0, 60]")
+    if not 0 < args.idle_s <= 600:
+        raise ValueError(f"--idle-s: {args.idle_s} outside (0, 600]")
+    result = run_fuzz_bench(
+        args.count,
+        rate_hz=args.rate_hz,
+        seed=args.seed,
+        connect=args.connect,
+        timeout_s=args.timeout_s,
+        idle_s=args.idle_s,
+        floor=not args.no_floor,
+    )
+    print(json.dumps(result) if args.json else table(result))
+    clean = result["crashes"] == 0 and result["unanswered"] == 0 and result["misapplied"] == 0
+    return 0 if clean else 1
