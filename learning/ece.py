@@ -27,18 +27,23 @@ BREAKING_COSINE = float(np.cos(np.deg2rad(45.0)))
 @dataclass(frozen=True)
 class Ece:
     """motion (3,) and force (3,) unit vectors in the base frame (force may be zero), and
-    the contact event that ends it: ``breaking`` or ``making``."""
+    what ends it: ``breaking`` or ``making`` contact, or ``travel`` (``travel_m`` [m] along
+    m̂; augmented policies only, ``controller.ece.execution``)."""
 
     motion: NDArray[np.float64]
     force: NDArray[np.float64]
     end: str = "breaking"
+    travel_m: float = 0.0
 
     def to_json(self) -> dict[str, object]:
-        return {
+        out: dict[str, object] = {
             "motion": [float(v) for v in self.motion],
             "force": [float(v) for v in self.force],
             "end": self.end,
         }
+        if self.end == "travel":
+            out["travel_m"] = round(float(self.travel_m), 5)
+        return out
 
 
 def unit(vector: NDArray[np.float64], eps: float = 1e-9) -> NDArray[np.float64]:

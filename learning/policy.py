@@ -79,7 +79,10 @@ class PolicyFileError(PolicyError):
 def policy_from_json(doc: Any) -> Policy:
     """Parse and validate a policy document; EceSpecError names the first bad field."""
     policy = validate(PolicyDocument, doc, PolicyError, name="policy")
-    eces = [Ece(spec.motion, spec.force, spec.end) for spec in (e.spec() for e in policy.eces)]
+    eces = [
+        Ece(spec.motion, spec.force, spec.end, spec.travel_m)
+        for spec in (e.spec() for e in policy.eces)
+    ]
     return Policy(eces, policy.gains, policy.pfo, dict(policy.source))
 
 
@@ -90,6 +93,8 @@ def load_policy(path: str | Path) -> Policy:
         doc = json.loads(path.read_bytes())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PolicyFileError("", f"not JSON ({exc})", path) from None
+    except RecursionError:  # arrays or objects nested thousands deep
+        raise PolicyFileError("", "not a policy: JSON nested too deeply", path) from None
     try:
         return policy_from_json(doc)
     except EceSpecError as exc:

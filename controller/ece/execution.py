@@ -23,6 +23,15 @@ against a constraint only by making contact, since pressing along f̂ may then m
 end effector without any contact changing (a pin pushed along a slot). The hybrid
 automaton then starts the next ECE with its demonstrated directions rotated by
 R(m̂_h → m̂_obs) of the one that ended, so a rotated mechanism carries its rotation forward.
+
+Added for augmented policies (docs/augmentation.md, "Segments that end in free motion"): an
+ECE may instead end on *travel*, once it has moved ``travel_m`` along its m̂ from where it
+began (blocked short of that, it still ends by making contact). It is for a segment whose
+demonstration ended where no contact changed (a drawer pulled out, a chain's knob pulled
+clear): the robot showed, by testing, that the motion runs on past the demonstrated end,
+so no contact event could end it there, and a making event would only come at the
+mechanism's end stop, after the filter had explored the rest of its free travel (a
+spring-returned lever let back onto its stop, a knob pushed back).
 """
 
 from __future__ import annotations
@@ -72,8 +81,8 @@ class EceGains:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
-#: The contact events that end an ECE.
-End = Literal["breaking", "making"]
+#: What ends an ECE: a contact event, or the demonstrated travel (the module docstring).
+End = Literal["breaking", "making", "travel"]
 #: A trial whose motion lies within 45° of f̂ is contact breaking, not constraint following.
 ALONG_FORCE_COSINE = float(np.cos(np.deg2rad(45.0)))
 
@@ -81,16 +90,18 @@ ALONG_FORCE_COSINE = float(np.cos(np.deg2rad(45.0)))
 @dataclass(frozen=True)
 class EceSpec:
     """One ECE of a policy: motion m̂ and force f̂ unit vectors (3,) (f̂ may be zero), and
-    the contact event that ends it, ``breaking`` or ``making``."""
+    what ends it: ``breaking`` or ``making`` contact, or ``travel`` (``travel_m`` [m] of
+    motion along m̂ from where it began)."""
 
     motion: NDArray[np.float64]
     force: NDArray[np.float64]
     end: End = "breaking"
+    travel_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class ContactEvent:
-    """Why an ECE ended: ``kind`` is ``breaking``, ``making`` or ``timeout``."""
+    """Why an ECE ended: ``kind`` is ``breaking``, ``making``, ``travel`` or ``timeout``."""
 
     kind: str
     time_s: float
@@ -118,8 +129,10 @@ class EceExecution:
         position: NDArray[np.float64],
         time_s: float,
         end: str = "breaking",
+        travel_m: float = 0.0,
     ) -> None:
         self.end = end
+        self.travel_m = travel_m
         self.motion_demo = np.asarray(motion, dtype=np.float64)
         self.force_demo = np.asarray(force, dtype=np.float64)
         self.gains = gains
@@ -200,6 +213,10 @@ class EceExecution:
         """Force (3,) [N] to exert this tick, and the event that ended the ECE, if any."""
         g = self.gains
         travelled = float(np.linalg.norm(position - self.start_position))
+        if self.end == "travel":
+            along = float((position - self.start_position) @ self.motion_demo)
+            if along >= self.travel_m:
+                return np.zeros(3), ContactEvent("travel", time_s, self.observed_motion, travelled)
         origin = self._breaking_origin
         if self.end == "breaking" and origin is not None and float(np.linalg.norm(self.force)) > 0:
             along_force = float((position - origin) @ self.force)
@@ -260,7 +277,7 @@ class HybridAutomatonExecution:
         self.rotation = np.eye(3)
         first = self.eces[0]
         self.current = EceExecution(
-            first.motion, first.force, gains, pfo, rng, position, time_s, first.end
+            first.motion, first.force, gains, pfo, rng, position, time_s, first.end, first.travel_m
         )
 
     def step(
@@ -297,5 +314,6 @@ class HybridAutomatonExecution:
             position,
             time_s,
             nxt.end,
+            nxt.travel_m,
         )
         return self.current.step(time_s, position, velocity)[0], event

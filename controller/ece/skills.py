@@ -134,7 +134,8 @@ class HybridAutomatonSkill(Skill):
             "observed_motion": _round(event.observed_motion),
             "travelled_m": round(event.travelled_m, 4),
         }
-        out = [SkillEvent("contact", f"ECE {state + 1}: {event.kind} contact", details)]
+        what = "its travel done" if event.kind == "travel" else f"{event.kind} contact"
+        out = [SkillEvent("contact", f"ECE {state + 1}: {what}", details)]
         self._snapshot(event.time_s, f"ECE {state + 1} ends: {event.kind}")
         if self.run.status.running:
             nxt = self.run.current

@@ -4,6 +4,7 @@ read by the daemon's ECE skills and by learning/policy. Errors name the field
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, ClassVar
 
 import numpy as np
@@ -21,7 +22,7 @@ class EceSpecError(SpecError):
 
 def _unit(allow_zero: bool) -> AfterValidator:
     def check(vector: list[float]) -> list[float]:
-        norm = float(np.linalg.norm(vector))
+        norm = math.hypot(*vector)  # 1e300 is judged, without an overflow warning
         if norm == 0 and allow_zero:
             return vector
         if abs(norm - 1) > 1e-3:
@@ -40,23 +41,31 @@ DirectionOrZero = Annotated[_Three, _unit(allow_zero=True)]
 
 
 class EceEntry(Model):
-    """One ECE of a policy: its motion m̂ and force f̂ (base frame, perpendicular), and the
-    contact event that ends it."""
+    """One ECE of a policy: its motion m̂ and force f̂ (base frame, perpendicular), and what
+    ends it: a contact event, or ``travel_m`` of motion along m̂ (``end = "travel"``)."""
 
     key_noun: ClassVar[str] = "field"
 
     motion: Direction = Field(description="m̂, a unit vector in the base frame")
     force: DirectionOrZero = Field(description="f̂, a unit vector or zeros")
     end: End = "breaking"
+    travel_m: Annotated[Finite, Field(gt=0, le=2.0, description="m along m̂")] | None = None
 
     @model_validator(mode="after")
     def _perpendicular(self) -> EceEntry:
         if abs(float(np.dot(self.motion, self.force))) > 1e-3:
             raise SpecError("force", "not perpendicular to the motion")
+        if self.end == "travel" and self.travel_m is None:
+            raise SpecError("travel_m", 'required when end is "travel"')
+        if self.end != "travel" and self.travel_m is not None:
+            raise SpecError(
+                "travel_m", f'only an ECE that ends on "travel" has one, not "{self.end}"'
+            )
         return self
 
     def spec(self) -> EceSpec:
-        return EceSpec(np.array(self.motion), np.array(self.force), self.end)
+        travel = 0.0 if self.travel_m is None else float(self.travel_m)
+        return EceSpec(np.array(self.motion), np.array(self.force), self.end, travel)
 
 
 #: The ECEs of a hybrid automaton, in order.

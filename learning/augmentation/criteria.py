@@ -38,6 +38,18 @@ reaches: a longer one would be a segment of its own) and its motion brought the 
 the next sub-trajectory Dₖ₊₁ (where it fired is within ε of Dₖ₊₁'s first 2δ: the
 correction and the breaking distance): the mechanism gave way where, and in the direction
 that, the demonstration went next.
+
+**Giving way before the demonstrator took it.** A demonstration shows where the demonstrator
+took up the next motion, not where it first became possible: a lever pushed on past the
+angle at which its latch clears (the expert turns a drawer's handle 12° past it) shows
+nothing of that angle. So a breaking event whose own motion runs along the next segment's
+direction (within ``NEXT_ANGLE_DEG`` of Dₖ₊₁'s first 2δ) is not early either: the ECE found
+the contact change the demonstration exploited next, where the mechanism first allowed it.
+Its deviation up to the onset is still held to δ (docs/augmentation.md, "Early events").
+
+**Reaching pₑ.** Whether a test got to pₑ (the nearest point of some position lies within ε
+of Dₖ's end, along it) is reported with the verdict; ``search`` uses it for a segment that
+no test found a contact change in.
 """
 
 from __future__ import annotations
@@ -54,6 +66,9 @@ from controller.ece.execution import EceGains
 DEVIATION_LIMIT_M = 0.010
 #: ε: an event whose onset is within this of pₑ (along Dₖ) is not early [m].
 EVENT_TOLERANCE_M = 0.005
+#: A breaking event whose motion lies within this of the next segment's direction [deg]
+#: took up the next demonstrated motion (the module docstring, "Giving way ...").
+NEXT_ANGLE_DEG = 25.0
 #: A breaking event's own motion along f̂ [m] (the ECE's breaking distance).
 BREAKING_DISTANCE_M = EceGains().breaking_distance_m
 
@@ -77,6 +92,7 @@ class Judgement:
         event_at_m: How far along the reference the event's onset lies [m] (NaN: no event).
         length_m: The reference's length, start to pₑ [m].
         detail: One line for people ("deviated by 12.3 mm").
+        reached_end: Whether some position got to within ε of pₑ along the reference.
     """
 
     verdict: Verdict
@@ -85,6 +101,7 @@ class Judgement:
     event_at_m: float
     length_m: float
     detail: str
+    reached_end: bool = False
 
     @property
     def valid(self) -> bool:
@@ -165,6 +182,19 @@ class Reference:
         near_end = float(np.linalg.norm(onset - self.end)) <= DEVIATION_LIMIT_M
         return near_end and self.next_head.closest(fired)[0] <= tolerance_m
 
+    def breaks_along_next(self, onset: NDArray[np.float64], fired: NDArray[np.float64]) -> bool:
+        """Whether a breaking event's motion, from ``onset`` to ``fired`` (3,) [m], runs along
+        the next segment's direction (see the module docstring)."""
+        if self.next_head is None:
+            return False
+        head = self.next_head.points
+        ahead = head[-1] - head[0]
+        moved = fired - onset
+        norms = float(np.linalg.norm(ahead)) * float(np.linalg.norm(moved))
+        if norms < 1e-12:
+            return False
+        return bool(float(ahead @ moved) / norms >= np.cos(np.deg2rad(NEXT_ANGLE_DEG)))
+
     def deviation(self, x: NDArray[np.float64]) -> float:
         """Distance [m] of ``x`` from the reference, with the event's room around pₑ."""
         near_end = max(0.0, float(np.linalg.norm(x - self.end)) - BREAKING_DISTANCE_M)
@@ -195,25 +225,28 @@ def judge(
     ``safety_stop`` is the daemon's reason if a safety stop ended it."""
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     length = reference.length_m
+    reached = any(length - reference.closest(x)[1] <= event_tolerance_m for x in positions)
     if safety_stop:
-        return Judgement(Verdict.SAFETY_STOP, np.nan, event, np.nan, length, safety_stop)
+        return Judgement(Verdict.SAFETY_STOP, np.nan, event, np.nan, length, safety_stop, reached)
     if len(positions) == 0:
         return Judgement(Verdict.NO_EVENT, np.nan, event, np.nan, length, "no states recorded")
     onset = event_onset(positions, event) if event else len(positions) - 1
     deviation = max(reference.deviation(x) for x in positions[: onset + 1])
     if deviation > deviation_limit_m:
         detail = f"deviated by {deviation * 1e3:.1f} mm"
-        return Judgement(Verdict.DEVIATED, deviation, event, np.nan, length, detail)
+        return Judgement(Verdict.DEVIATED, deviation, event, np.nan, length, detail, reached)
     if not event:
-        return Judgement(Verdict.NO_EVENT, deviation, "", np.nan, length, "no contact event")
+        detail = "no contact event"
+        return Judgement(Verdict.NO_EVENT, deviation, "", np.nan, length, detail, reached)
     at = reference.closest(positions[onset])[1]
-    next_motion = event == "breaking" and reference.takes_up_next(
-        positions[onset], positions[-1], event_tolerance_m
+    next_motion = event == "breaking" and (
+        reference.takes_up_next(positions[onset], positions[-1], event_tolerance_m)
+        or reference.breaks_along_next(positions[onset], positions[-1])
     )
     if length - at > event_tolerance_m and not next_motion:
         detail = f"early {event} event at {at * 1e3:.0f} of {length * 1e3:.0f} mm"
-        return Judgement(Verdict.EARLY_EVENT, deviation, event, at, length, detail)
+        return Judgement(Verdict.EARLY_EVENT, deviation, event, at, length, detail, reached)
     detail = (
         f"{event} at {at * 1e3:.0f} of {length * 1e3:.0f} mm, deviation {deviation * 1e3:.1f} mm"
     )
-    return Judgement(Verdict.VALID, deviation, event, at, length, detail)
+    return Judgement(Verdict.VALID, deviation, event, at, length, detail, reached)

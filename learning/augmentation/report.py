@@ -41,6 +41,7 @@ class HypothesisOutcome:
         test_robot_s: Robot time of the test [s].
         return_robot_s: Robot time of bringing the mechanism back afterwards [s].
         reset: Whether that needed a reset of the world.
+        reached_end: Whether the test got to pₑ (``criteria.Judgement.reached_end``).
     """
 
     key: str
@@ -54,6 +55,7 @@ class HypothesisOutcome:
     test_robot_s: float = 0.0
     return_robot_s: float = 0.0
     reset: bool = False
+    reached_end: bool = False
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -84,7 +86,9 @@ class SegmentOutcome:
         motion: m̂ (3,) (v₁ of its SVD); lowest: v₃ (3,); singular_values_m: (3,) [m].
         hypotheses: In the order tested.
         chosen: The key of the chosen hypothesis; force: its f̂ (3,); end: the contact
-            event that ends the ECE (what ended the chosen test).
+            event that ends the ECE (what ended the chosen test), or ``travel`` (a fallback
+            of a segment that no test found a contact change in, ``search``).
+        travel_m: How far along m̂ a ``travel`` ECE goes [m] (0 otherwise).
         fallback: True when no hypothesis was valid and f̂ = 0 was taken as the default.
         advance_robot_s: Robot time of replaying the demonstration to the segment's end
             after a fallback [s].
@@ -101,6 +105,7 @@ class SegmentOutcome:
     chosen: str = "zero"
     force: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     end: str = "making"
+    travel_m: float = 0.0
     fallback: bool = False
     advance_robot_s: float = 0.0
 
@@ -122,6 +127,7 @@ class SegmentOutcome:
             "chosen_label": self.chosen_label,
             "force": _vector(self.force),
             "end": self.end,
+            **({"travel_mm": round(self.travel_m * 1e3, 1)} if self.end == "travel" else {}),
             "fallback": self.fallback,
             "advance_robot_s": round(self.advance_robot_s, 3),
         }
@@ -193,7 +199,12 @@ class AugmentationReport:
                 head = f"  {mark} {h.label:<6} [{f}]  {h.outcome:<12} {time_text:>7}"
                 out.append(f"{head}  {h.detail}{reset}")
             fallback = " (fallback: none valid)" if seg.fallback else ""
-            out.append(f"    chosen f̂ = {seg.chosen_label}, ends by {seg.end} contact{fallback}")
+            ends = (
+                f"ends after {seg.travel_m * 1e3:.0f} mm"
+                if seg.end == "travel"
+                else f"ends by {seg.end} contact"
+            )
+            out.append(f"    chosen f̂ = {seg.chosen_label}, {ends}{fallback}")
         out.append(
             f"{self.tests} tests, {len(self.resets)} resets, robot time {self.robot_time_s:.1f} s, "
             f"wall time {self.wall_time_s:.1f} s"

@@ -10,7 +10,14 @@ fallback) and the hand follows the demonstrated sub-trajectory to its end before
 segment, so that segment starts where the demonstration had the mechanism.
 
 Each ECE of the policy ends by the contact event that ended its chosen test (a zero force
-can only end by making contact).
+can only end by making contact). A fallback ends by making contact too, unless no test of
+the segment ended by any contact event and a test got to pₑ: then the demonstration ended
+the segment where no contact changed (a drawer pulled out, a knob pulled clear of its
+plate: every test ran on past pₑ until it left Dₖ), and a making event would only come at
+the mechanism's end stop, after the PFO had explored whatever else moves (a lever let
+back onto its stop, a knob pushed back into its plate). That fallback ends on *travel*:
+once it has moved as far along m̂ as from the segment's start to pₑ
+(docs/augmentation.md, "Segments that end in free motion").
 """
 
 from __future__ import annotations
@@ -193,6 +200,7 @@ def _search(
         record.deviation_m = judgement.deviation_m
         record.event = judgement.event
         record.event_at_m = judgement.event_at_m
+        record.reached_end = judgement.reached_end
         record.test_robot_s = run.robot_time_s
         if judgement.valid:
             outcome.chosen, outcome.force, outcome.end = (
@@ -211,6 +219,13 @@ def _search(
     # None was valid: f̂ = 0 is the default, and the demonstration shows the way on.
     outcome.chosen, outcome.force, outcome.end = "zero", np.zeros(3), "making"
     outcome.fallback = True
+    tested = [r for r in outcome.hypotheses if r.outcome not in ("duplicate", "not_tested")]
+    if tested and not any(r.event for r in tested) and any(r.reached_end for r in tested):
+        outcome.end = "travel"
+        outcome.travel_m = max(
+            float((seg.points[-1] - start_pose[:3, 3]) @ seg.directions.motion),
+            executor.config.event_tolerance_m,
+        )
     tell(Progress(number, total, outcome.hypotheses[-1], "advance"))
     here = executor.pose()[:3, 3]
     nearest = int(np.argmin(np.linalg.norm(seg.points - here, axis=1)))
@@ -229,7 +244,7 @@ def _policy(
     config: AugmentationConfig,
 ) -> Policy:
     """The hybrid automaton, in the format ``tether learn`` writes."""
-    eces = [Ece(s.motion.copy(), s.force.copy(), s.end) for s in report.segments]
+    eces = [Ece(s.motion.copy(), s.force.copy(), s.end, s.travel_m) for s in report.segments]
     source: dict[str, Any] = {"demo": str(demo.path), **report.source, "method": "augmentation"}
     source["segments"] = [
         {

@@ -11,6 +11,8 @@ from hypothesis.extra.numpy import arrays
 from controller.ece.execution import EceExecution, EceGains, EceSpec, HybridAutomatonExecution
 from controller.ece.geodesic import geodesic_rotation
 from controller.ece.pfo import MotionDirectionFilter, PfoConfig
+from controller.ece.spec import EceEntry, EceSpecError
+from drivers.schema import validate
 
 vectors = arrays(np.float64, 3, elements=st.floats(-1, 1)).filter(lambda v: np.linalg.norm(v) > 0.1)
 
@@ -229,3 +231,52 @@ def test_the_automaton_chains_eces_and_carries_the_rotation_forward() -> None:
     assert [e.kind for _, e in run.status.events] == ["making", "making"]
     predicted = run.current.motion_demo
     assert float(predicted @ second) > np.cos(np.deg2rad(8))
+
+
+def test_an_ece_that_ends_on_travel_ends_once_it_has_gone_that_far_along_its_motion() -> None:
+    """Free motion along m̂ at v_d: a ``travel`` ECE ends after ``travel_m`` along m̂ (a
+    sideways drift does not count), long before any making event."""
+    gains = EceGains()
+    motion = np.array([-1.0, 0.0, 0.0])
+    start = np.array([0.6, 0.0, 0.3])
+    ece = EceExecution(
+        motion, np.zeros(3), gains, PfoConfig(), np.random.default_rng(5), start, 0.0,
+        "travel", 0.05,
+    )  # fmt: skip
+    t, event, position = 0.0, None, start.copy()
+    velocity = gains.desired_speed_m_per_s * _unit(np.array([-1.0, 0.3, 0.0]))
+    while event is None:
+        t += 0.001
+        position = position + velocity * 0.001
+        _, event = ece.step(t, position, velocity)
+    assert event.kind == "travel"
+    assert float((position - start) @ motion) == pytest.approx(0.05, abs=2e-4)
+    assert t < 1.0
+
+
+def test_a_hybrid_automaton_passes_travel_on_to_its_ece() -> None:
+    gains = EceGains()
+    eces = [EceSpec(np.array([0.0, 1.0, 0.0]), np.zeros(3), "travel", 0.02)]
+    run = HybridAutomatonExecution(
+        eces, gains, PfoConfig(), np.random.default_rng(1), np.zeros(3), 0.0
+    )
+    t, event, position = 0.0, None, np.zeros(3)
+    velocity = np.array([0.0, gains.desired_speed_m_per_s, 0.0])
+    while event is None:
+        t += 0.001
+        position = position + velocity * 0.001
+        _, event = run.step(t, position, velocity)
+    assert event.kind == "travel" and run.status.completed
+    assert position[1] == pytest.approx(0.02, abs=2e-4)
+
+
+def test_a_travel_end_needs_its_distance_and_only_it_has_one() -> None:
+    entry = {"motion": [1.0, 0.0, 0.0], "force": [0.0, 0.0, 0.0]}
+    spec = validate(EceEntry, {**entry, "end": "travel", "travel_m": 0.08}, EceSpecError).spec()
+    assert spec.end == "travel" and spec.travel_m == 0.08
+    with pytest.raises(EceSpecError, match="travel_m"):
+        validate(EceEntry, {**entry, "end": "travel"}, EceSpecError)
+    with pytest.raises(EceSpecError, match="travel_m"):
+        validate(EceEntry, {**entry, "end": "making", "travel_m": 0.08}, EceSpecError)
+    with pytest.raises(EceSpecError, match="travel_m"):
+        validate(EceEntry, {**entry, "end": "travel", "travel_m": -0.01}, EceSpecError)

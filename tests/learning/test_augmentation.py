@@ -181,7 +181,8 @@ def test_a_breaking_event_at_the_end_is_valid_and_one_halfway_is_early() -> None
 def test_a_breaking_event_that_takes_up_the_next_motion_short_of_an_overshoot_is_valid() -> None:
     """The demonstrator lifted 6 mm past the slot and came back to it (Dₖ ends at the
     overshoot, Dₖ₊₁ starts with the way back): the ECE pushing toward the slot enters it
-    6 mm short of pₑ and slides along Dₖ₊₁. Breaking 20 mm short of pₑ is still early."""
+    6 mm short of pₑ and slides along Dₖ₊₁. Breaking 20 mm short of pₑ is early unless its
+    motion runs along the next segment's direction."""
     lift = np.column_stack([np.zeros(41), np.zeros(41), np.linspace(0, 0.04, 41)])
     back = np.linspace([0, 0, 0.04], [0, 0, 0.034], 7)
     slot = np.linspace([0, 0, 0.034], [0, 0.03, 0.034], 31)
@@ -189,12 +190,41 @@ def test_a_breaking_event_that_takes_up_the_next_motion_short_of_an_overshoot_is
     entered = np.vstack([line([0, 0, 0], [0, 0, 0.0335]), line([0, 0, 0.0335], [0, 0.0105, 0.035])])
     assert judge(reference, entered, "breaking").valid
     assert reference.takes_up_next(entered[29], entered[-1], 0.005)
-    sideways = np.vstack([line([0, 0, 0], [0, 0, 0.02]), line([0, 0, 0.02], [0, 0.0105, 0.02])])
-    assert judge(reference, sideways, "breaking").verdict is Verdict.EARLY_EVENT
+    away = np.vstack([line([0, 0, 0], [0, 0, 0.02]), line([0, 0, 0.02], [0, -0.0105, 0.02])])
+    assert judge(reference, away, "breaking").verdict is Verdict.EARLY_EVENT
+    along = np.vstack([line([0, 0, 0], [0, 0, 0.02]), line([0, 0, 0.02], [0, 0.0105, 0.02])])
+    assert judge(reference, along, "breaking").valid
     # A making event there is early: only a breaking event takes up a motion.
     assert (
         judge(reference, line([0, 0, 0], [0, 0, 0.0335]), "making").verdict is Verdict.EARLY_EVENT
     )
+
+
+def test_a_latch_that_clears_before_the_demonstrator_stopped_turning_is_not_early() -> None:
+    """A handle pushed down 60 mm (Dₖ, along -z) and then pulled (Dₖ₊₁, along -x); its
+    latch clears 20 mm short of where the demonstrator stopped pushing. Pulling while
+    pushing breaks contact there, along the pull: valid. A break there along +y (a way the
+    demonstration never went) is early, and so is a making event there."""
+    push = np.linspace([0, 0, 0], [0, 0, -0.06], 61)
+    pull = np.linspace([0, 0, -0.06], [-0.1, 0, -0.06], 101)
+    reference = Reference(push, push[0], pull)
+    cleared = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [-0.011, 0, -0.04])])
+    judged = judge(reference, cleared, "breaking")
+    assert judged.valid and judged.detail.startswith("breaking at 40 of 60 mm"), judged
+    assert reference.breaks_along_next(cleared[29], cleared[-1])
+    sideways = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [0, 0.011, -0.04])])
+    assert judge(reference, sideways, "breaking").verdict is Verdict.EARLY_EVENT
+    assert judge(reference, line([0, 0, 0], [0, 0, -0.04]), "making").verdict is (
+        Verdict.EARLY_EVENT
+    )
+
+
+def test_a_judgement_says_whether_the_test_got_to_the_end() -> None:
+    reference = Reference(SEGMENT, SEGMENT[0])
+    assert judge(reference, line([0, 0, 0], [0.06, 0, 0]), "").reached_end
+    assert judge(reference, line([0, 0, 0], [0.036, 0, 0]), "").reached_end  # within ε
+    assert not judge(reference, line([0, 0, 0], [0.03, 0, 0]), "").reached_end
+    assert not judge(reference, line([0, 0, 0], [0.02, 0.05, 0]), "").reached_end
 
 
 def test_a_test_that_starts_off_the_demonstration_is_judged_from_where_it_starts() -> None:
@@ -469,3 +499,43 @@ def test_discarded_hypotheses_are_retraced_and_a_failed_retrace_asks_for_a_reset
     quats = np.array(backs[-1]["params"]["quaternions"])
     assert np.allclose(Rotation.from_quat(quats).magnitude(), 0.0, atol=1e-6)
     assert first.return_robot_s > 0 and second.return_robot_s > 0
+
+
+def test_a_segment_that_ends_in_free_motion_falls_back_to_its_demonstrated_travel() -> None:
+    """A slide whose demonstration stopped at x = 40 mm in free motion: every test runs on
+    past pₑ (and a push sideways drifts off as it goes) without any contact event, so no
+    hypothesis is valid, and making contact would only come at the track's far end. The
+    fallback f̂ = 0 ends after the demonstrated travel instead."""
+    end = np.array([0.64, 0.0, 0.3])
+    start = np.array([0.6, 0.0, 0.3])
+    demo = demonstration(np.array([start, end]))
+
+    def track(motion: np.ndarray, force: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, str]:
+        far = end + np.array([0.05, 0.0, 0.0]) + 0.01 * force
+        return line(here.tolist(), far.tolist(), 90), ""
+
+    daemon = ScriptedDaemon(track, start)
+    result = augment(daemon, demo, lambda reason: None, AugmentationConfig())
+    (slide,) = result.report.segments
+    assert all(h.outcome == "deviated" and h.reached_end for h in slide.hypotheses), slide
+    assert slide.fallback and slide.chosen == "zero" and slide.end == "travel"
+    assert slide.travel_m == pytest.approx(0.04, abs=0.003)
+    policy = policy_from_json(result.policy.to_json())
+    assert policy.eces[0].end == "travel"
+    assert policy.eces[0].travel_m == pytest.approx(slide.travel_m, abs=1e-5)
+    assert result.report.to_json()["segments"][0]["travel_mm"] == pytest.approx(40, abs=3)
+
+
+def test_a_fallback_after_a_contact_event_still_ends_by_making_contact() -> None:
+    end = np.array([0.64, 0.0, 0.3])
+    start = np.array([0.6, 0.0, 0.3])
+    demo = demonstration(np.array([start, end]))
+
+    def track(motion: np.ndarray, force: np.ndarray, here: np.ndarray) -> tuple[np.ndarray, str]:
+        if np.any(force):
+            return line(here.tolist(), [0.62, 0.0, 0.3]), "breaking"  # early
+        return line(here.tolist(), (end + np.array([0.05, 0.0, 0.0])).tolist(), 90), ""
+
+    result = augment(ScriptedDaemon(track, start), demo, lambda r: None, AugmentationConfig())
+    (slide,) = result.report.segments
+    assert slide.fallback and slide.end == "making" and slide.travel_m == 0.0

@@ -107,12 +107,17 @@ def run_learning_demo(args: argparse.Namespace) -> int:
     for i, ece in enumerate(policy.eces, 1):
         m = ", ".join(f"{v:+.2f}" for v in ece.motion)
         f = ", ".join(f"{v:+.2f}" for v in ece.force)
-        print(f"   ECE {i}: m = [{m}]  f = [{f}]  ends by {ece.end} contact")
+        ends = (
+            f"ends after {ece.travel_m * 1e3:.0f} mm"
+            if ece.end == "travel"
+            else f"ends by {ece.end} contact"
+        )
+        print(f"   ECE {i}: m = [{m}]  f = [{f}]  {ends}")
     figure = plot_learned_demo(demo, policy.eces, out / "segmented-demo.png", str(demo_path))
     print(f"   segments with their m and f arrows (RA-L Fig. 3) -> {figure}")
     print(f"3. the daemon runs it on latch locks 1-5, {args.trials} trials each")
     config = ExperimentConfig(args.trials, args.jobs, args.seed, out)
-    method = {"method": "augmented"} if augmented else {}
+    method: dict[str, object] = {"method": "augmented"} if augmented else {}
     cells: list[Cell] = [("ours", lock, "demo lock 1", method) for lock in LOCKS]
     result = run_cells(
         "demo",
