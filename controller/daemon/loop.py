@@ -54,6 +54,7 @@ MAX_REQUESTS_PER_TICK = 4
 MAX_TIMED = 16
 #: An F/T sample older than this counts as missing [s].
 FT_STALE_S = 0.02
+FT_SILENT = "F/T sensor silent"
 #: Ticks the robot holds before control stops at shutdown.
 SHUTDOWN_HOLD_TICKS = 100
 #: Internal errors within a second that end the loop instead of being held through.
@@ -412,8 +413,11 @@ class ControlLoop:
             self.events.publish(
                 Kind.INFO,
                 "force_torque",
-                "F/T samples resumed" if fresh else "F/T sensor silent: the force limit is blind",
+                "F/T samples resumed" if fresh else f"{FT_SILENT}: the force limit is blind",
             )
+            if not fresh and self.mode in (Mode.TWIST, Mode.SKILL):
+                # Moving with the force limit blind is what the limit is there to prevent.
+                self.stop_motion(f"safety stop: {FT_SILENT} for {FT_STALE_S * 1e3:g} ms")
         if sample is None or not fresh:
             self._contact_force_n = math.nan
             return _ZEROS6, math.nan
@@ -567,6 +571,9 @@ class ControlLoop:
             self.events.reject("cmd/twist", exc.field, exc.reason)
             return
         ids = {"client": target.client, "seq": target.seq}
+        if self._ft_stale:
+            self.events.reject("cmd/twist", "force_torque", f"{FT_SILENT}: not moving", ids)
+            return
         if self.mode not in (Mode.HOLD, Mode.TWIST) or tick is None:
             self.events.reject(
                 "cmd/twist",
@@ -706,6 +713,8 @@ class ControlLoop:
         tick = self.tick
         if tick is None:
             raise LoopError("no state yet; try again")
+        if self._ft_stale:
+            raise LoopError(f"{FT_SILENT}: the force limit is blind; not moving", "force_torque")
         first = self._skill_input(tick, 0.0)
         self.runner.start(plan, first, self._limits, tick.state.time_s)
         self._executor = CommandExecutor(tick.state.ee_pose, self._q_nominal)

@@ -248,3 +248,45 @@ def test_an_internal_error_in_a_tick_is_reported_and_the_robot_held(
     (event,) = [e for e in sim.events("SAFETY_STOP") if e.source == "daemon"]
     assert "a bug" in event.message
     assert loop.mode is Mode.HOLD and not loop.running
+
+
+def test_a_silent_ft_sensor_holds_a_moving_arm_and_refuses_motion_until_it_resumes() -> None:
+    """F/T samples stop coming (the sensor's box unplugged, its stream stalled): with the
+    force limit blind, a moving arm holds at once (at 20 ms of silence, within the 50 ms
+    that docs/architecture.md allows) and nothing is let move it until samples resume."""
+    arm = MockArm().connect()
+    frozen: list[float] = []  # a time here freezes the sensor's samples at it
+
+    def clock() -> float:
+        return frozen[0] if frozen else arm.read_state().time_s
+
+    sensor = MockForceTorque(noise_force_n=0.0, noise_torque_nm=0.0, clock=clock).connect()
+    harness = make_loop(arm, sensor)
+    try:
+        harness.step(5)
+        for seq in range(1, 11):
+            harness.twist([0.02, 0, 0, 0, 0, 0], seq=seq)
+            harness.step()
+        assert harness.mode is Mode.TWIST
+        frozen.append(arm.read_state().time_s)
+        for seq in range(11, 61):  # the client streams on through the silence
+            harness.twist([0.02, 0, 0, 0, 0, 0], seq=seq)
+            harness.step()
+        assert harness.mode is Mode.HOLD
+        messages = [e.message for e in harness.events()]
+        assert "F/T sensor silent: the force limit is blind" in messages
+        assert any("safety stop: F/T sensor silent" in m for m in messages)
+        refused = [
+            e for e in harness.events("REJECTED") if e.details.get("field") == "force_torque"
+        ]
+        assert refused, "twists during the silence are refused, by name"
+        with pytest.raises(LoopError, match="F/T sensor silent"):
+            harness.loop.start_skill(build_skill({"type": "hold_at_pose"}))
+        frozen.clear()
+        harness.step(2)
+        assert "F/T samples resumed" in [e.message for e in harness.events()]
+        harness.twist([0.02, 0, 0, 0, 0, 0], seq=100)
+        harness.step()
+        assert harness.mode is Mode.TWIST
+    finally:
+        arm.close()
