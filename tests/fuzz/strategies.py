@@ -18,7 +18,7 @@ from google.protobuf.message import Message
 from hypothesis import strategies as st
 
 from controller.protocol.wire import encoding_of
-from tether.bench.fuzz import ALL_MESSAGES, huge
+from tether.bench.fuzz import ALL_MESSAGES, INT_RANGES, huge
 
 #: Floats a decoder must judge, not trip over.
 EXTREME = [
@@ -40,19 +40,6 @@ FLOATS32 = st.one_of(
     st.sampled_from([math.nan, math.inf, -math.inf, 3.4e38, -0.0, 0.0]),
     st.floats(width=32, allow_nan=True, allow_infinity=True),
 )
-_INTS = {
-    FieldDescriptor.TYPE_INT32: (-(2**31), 2**31 - 1),
-    FieldDescriptor.TYPE_SINT32: (-(2**31), 2**31 - 1),
-    FieldDescriptor.TYPE_SFIXED32: (-(2**31), 2**31 - 1),
-    FieldDescriptor.TYPE_ENUM: (-(2**31), 2**31 - 1),
-    FieldDescriptor.TYPE_UINT32: (0, 2**32 - 1),
-    FieldDescriptor.TYPE_FIXED32: (0, 2**32 - 1),
-    FieldDescriptor.TYPE_INT64: (-(2**63), 2**63 - 1),
-    FieldDescriptor.TYPE_SINT64: (-(2**63), 2**63 - 1),
-    FieldDescriptor.TYPE_SFIXED64: (-(2**63), 2**63 - 1),
-    FieldDescriptor.TYPE_UINT64: (0, 2**64 - 1),
-    FieldDescriptor.TYPE_FIXED64: (0, 2**64 - 1),
-}
 #: Text a field may hold: names that pass, near misses, long and odd strings.
 TEXT = st.one_of(
     st.sampled_from(["", "t", "pytest", "a b", "../x", "x" * 97, "demo.mcap", "hold", "-"]),
@@ -73,7 +60,7 @@ def _scalar(field: Any) -> st.SearchStrategy[Any]:
         return TEXT
     if kind == FieldDescriptor.TYPE_BYTES:
         return st.binary(max_size=64)
-    low, high = _INTS[kind]
+    low, high = INT_RANGES[kind]
     edges = st.sampled_from(sorted({low, high, -1 if low < 0 else 0, 0, 1}))
     return st.one_of(edges, st.integers(low, high))
 

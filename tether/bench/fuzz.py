@@ -79,7 +79,8 @@ REQUESTS: dict[str, type[Message]] = {
 RECORD_STOP_WAIT_S = 45.0
 #: Keys under ``srv/`` that name no service: each gets an error reply too.
 NOT_SERVICES = ["nope", "skill/*", "**", "info/extra", "sim", "srv/info", "record/*/x"]
-_INT_RANGES = {
+#: Each protobuf integer type's range: the edges are what decoders must judge.
+INT_RANGES = {
     FieldDescriptor.TYPE_INT32: (-(2**31), 2**31 - 1),
     FieldDescriptor.TYPE_SINT32: (-(2**31), 2**31 - 1),
     FieldDescriptor.TYPE_SFIXED32: (-(2**31), 2**31 - 1),
@@ -110,7 +111,7 @@ def _scalar(rng: random.Random, kind: int) -> Any:
         return rng.choice(_TEXTS) if rng.random() < 0.8 else "x" * rng.randint(90, 700)
     if kind == FieldDescriptor.TYPE_BYTES:
         return rng.randbytes(rng.randint(0, 32))
-    low, high = _INT_RANGES[kind]
+    low, high = INT_RANGES[kind]
     return rng.choice([low, high, 0, 1, low + 1]) if rng.random() < 0.5 else rng.randint(low, high)
 
 
