@@ -33,7 +33,6 @@ import inspect
 import ipaddress
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,7 +47,7 @@ from drivers.device import Device
 from drivers.errors import DriverError
 from drivers.schema import Finite, Model, float_array
 from drivers.spatial import matrix_from_rpy
-from drivers.spec_error import SpecError
+from drivers.spec_error import SpecError, read_toml
 
 #: Device kinds a configuration may hold, in the order the daemon opens them.
 DEVICE_KINDS = ("arm", "gripper", "force_torque", "camera")
@@ -135,24 +134,11 @@ class HardwareConfig:
         return self.device(kind).create()
 
 
-def read_toml(path: Path) -> dict[str, Any]:
-    """The TOML document at ``path``; ConfigError naming the file if it cannot be read, is
-    not UTF-8 or is not TOML."""
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("", f"cannot read: {exc.strerror or exc}", path) from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("", f"not valid TOML: {exc}", path) from None
-
-
 def load_hardware_config(path: str | Path, validate: bool = True) -> HardwareConfig:
     """Read and check a ``robot.toml``. Raises ConfigError naming the first bad field and
     the file."""
     path = Path(path)
-    data = read_toml(path)
+    data = read_toml(path, ConfigError)
     try:
         return parse_hardware_config(data, str(path), validate)
     except ConfigError as exc:

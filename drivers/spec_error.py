@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
@@ -48,6 +49,19 @@ class SpecError(ValueError):
 
 
 E = TypeVar("E", bound=SpecError)
+
+
+def read_toml(path: Path, error: type[E]) -> dict[str, Any]:
+    """The TOML document at ``path``; ``error`` naming the file if it cannot be read, is not
+    UTF-8 or is not TOML."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise error("", f"cannot read: {exc.strerror or exc}", path) from None
+    except UnicodeDecodeError as exc:
+        raise error("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error("", f"not valid TOML: {exc}", path) from None
 
 
 def join(prefix: str, field: str) -> str:

@@ -58,8 +58,9 @@ from controller.protocol.keys import Keys
 from controller.security.access import acl_config, load_access
 from controller.security.certs import default_lab, identity
 from controller.transport import TlsSettings, TransportConfig
-from drivers.config import DEVICE_KINDS, ConfigError, read_toml
+from drivers.config import DEVICE_KINDS, ConfigError
 from drivers.schema import Finite, Flag, Integer, Model, Text, limits, validate
+from drivers.spec_error import read_toml
 
 #: The sections that belong to the daemon, not to the devices.
 DAEMON_SECTIONS = ("backend", "safety", "loop", "control", "recording", "transport")
@@ -153,7 +154,7 @@ def load_daemon_file(path: str | Path) -> DaemonFile:
     """Read and check the daemon sections of ``path`` (the device tables are checked when
     the devices are opened, by ``drivers.config``). Raises ConfigError naming the field."""
     path = Path(path)
-    data = read_toml(path)
+    data = read_toml(path, ConfigError)
     daemon = {k: data[k] for k in DAEMON_SECTIONS if k in data}
     sections = validate(DaemonSections, daemon, ConfigError, source=path)
     has_devices = any(kind in data for kind in DEVICE_KINDS)
@@ -170,7 +171,7 @@ def load_daemon_file(path: str | Path) -> DaemonFile:
 
 def hardware_tables(path: Path) -> dict[str, Any]:
     """The robot.toml part of a daemon file: everything but the daemon's sections."""
-    data = read_toml(path)
+    data = read_toml(path, ConfigError)
     return {k: v for k, v in data.items() if k not in DAEMON_SECTIONS}
 
 

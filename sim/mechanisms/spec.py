@@ -12,7 +12,6 @@ file, accepted wherever a scene name is.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import ConfigDict
 
 from drivers.schema import Model, Text, validate
-from drivers.spec_error import SpecError
+from drivers.spec_error import SpecError, read_toml
 from sim.mechanisms.base import Mechanism
 from sim.mechanisms.cabinet import Cabinet, CabinetParams
 from sim.mechanisms.chain_lock import ChainLock, ChainLockParams
@@ -114,13 +113,6 @@ def load_spec(scene: str | Path) -> MechanismSpec:
                 f"unknown scene {text!r}; valid: empty, {', '.join(named_instances())} "
                 "or a .toml spec file",
             )
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MechanismSpecError("", f"cannot read: {exc.strerror or exc}", path) from None
-    except UnicodeDecodeError as exc:
-        raise MechanismSpecError("", f"not UTF-8 text, as TOML must be ({exc})", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MechanismSpecError("", f"not valid TOML: {exc}", path) from None
+    table = read_toml(path, MechanismSpecError)
     name = text if path.parent == SPECS_DIR else path.stem
     return parse_spec(table, name, path, overrides)
