@@ -15,7 +15,7 @@ from controller.client import RequestRejectedError, TetherClient
 from controller.daemon.recorder import MAX_RECORDINGS
 from controller.protocol.topics import TOPIC_TYPES
 from controller.recording import read_messages, read_metadata
-from tests.integration.conftest import stream_twist, wait_for
+from tests.integration.conftest import stream_twist, wait_event, wait_for
 from tether.daemon_process import DaemonProcess
 
 
@@ -33,8 +33,12 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
     assert robot.start_recording("all.mcap", topics, {"test": {"case": "all"}}) == "all.mcap"
     frames: list[object] = []
     color = robot.session.declare_subscriber(robot.keys.camera("wrist", "color"), frames.append)
+    events = robot.events()
     stream_twist(robot, [0.01, 0.0, 0.0, 0.0, 0.0, 0.0], seconds=0.2)
     robot.stop("end of test")
+    # The loop takes cmd/stop at its next tick, record/stop on a service worker: wait for the
+    # stop to be applied, or record/stop may close the file first on a loaded host.
+    wait_event(events, lambda e: e.kind == "MODE_CHANGED" and "end of test" in e.message)
     # The camera runs at 5 Hz here, slower where rendering on the CPU is: one frame published
     # while recording is one recorded.
     wait_for(lambda: len(frames) > 0, 10.0, "a camera frame")

@@ -84,6 +84,25 @@ class FrankySim:
                 self.stop()
                 raise StandinUnavailableError(f"franky-sim did not start on {host}")
             time.sleep(0.1)
+        self._await_hand(deadline)
+
+    def _await_hand(self, deadline: float) -> None:
+        """Wait for the hand to answer a Connect handshake: the ports listen before the
+        server's command loop runs, which can be seconds later on a loaded host."""
+        from drivers.errors import DeviceConnectionError  # noqa: PLC0415
+        from drivers.franka.hand_link import HandLink  # noqa: PLC0415
+
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                HandLink(self.host, connect_timeout_s=max(1.0, min(10.0, left))).close()
+                return
+            except DeviceConnectionError:
+                if self.process.poll() is not None or time.monotonic() > deadline:
+                    self.stop()
+                    raise StandinUnavailableError(
+                        f"franky-sim's hand did not answer on {self.host}"
+                    ) from None
 
     @property
     def alive(self) -> bool:
