@@ -4,11 +4,17 @@ A test runs the ECE (m̂ₖ, f̂ₕ) from the segment's start. It is discarded i
 deviates more than δ = 10 mm from the demonstrated sub-trajectory Dₖ (f̂ₕ conflicts with the
 motion), or if a contact event fires before Dₖ's end pₑ is reached; otherwise it is valid.
 
-**Reference.** Dₖ as a polyline of the demonstration's resampled points, joined to where the
+**Reference.** Dₖ as a polyline of the demonstration's resampled points, from where the
 test actually starts: segment k+1 starts where segment k's chosen run left the mechanism,
-which may be a few millimetres off the demonstration (a breaking event moves 10 mm along
-f̂ past pₑ), and that offset is not the hypothesis's doing. The polyline is then the start,
-and Dₖ from its point nearest the start on.
+which may be some millimetres off the demonstration, and that offset is not the
+hypothesis's doing. Two tracks, the nearer of which counts: Dₖ *joined* to the start (the
+start, then Dₖ from its point nearest the start on), for a constraint that brings the hand
+back onto the demonstrated path (a breaking event moved it 10 mm along f̂ past pₑ, and the
+slot it slides in next is where it was); and, where the start lies more than ε to the side
+of Dₖ, Dₖ *carried* across to the start (translated by the offset across Dₖ's chord), for a
+constraint that moves the hand parallel to it (a drawer's lever let go at
+30° where the demonstrator pushed it to 42°: the drawer is pulled along the same line,
+15 mm from the demonstrated one).
 
 **Deviation** of a position x: its distance from the reference, except near pₑ, where the
 event happens: a breaking event needs ``breaking_distance_m`` (10 mm) of motion along f̂
@@ -45,6 +51,9 @@ angle at which its latch clears (the expert turns a drawer's handle 12° past it
 nothing of that angle. So a breaking event whose own motion runs along the next segment's
 direction (within ``NEXT_ANGLE_DEG`` of Dₖ₊₁'s first 2δ) is not early either: the ECE found
 the contact change the demonstration exploited next, where the mechanism first allowed it.
+The ECE keeps moving along its m̂ while the mechanism gives way, so the event's motion mixes
+the two; where Dₖ₊₁ turns away from the test's own motion before the onset, only what the
+event added across that motion is compared with Dₖ₊₁'s direction.
 Its deviation up to the onset is still held to δ (docs/augmentation.md, "Early events").
 
 **Reaching pₑ.** Whether a test got to pₑ (the nearest point of some position lies within ε
@@ -137,8 +146,27 @@ class Polyline:
         return Polyline(self.points[: max(2, min(last, len(self.points)))])
 
 
+class _Track:
+    """Dₖ (and the head of Dₖ₊₁) as one polyline a test may follow."""
+
+    def __init__(self, path: Polyline, next_head: Polyline | None) -> None:
+        self.path = path
+        self.end = path.points[-1]
+        self.next_head = next_head
+
+    def nearest(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        distance, arc = self.path.closest(x)
+        return distance, self.path.length_m - arc
+
+
 class Reference:
     """The demonstrated sub-trajectory Dₖ from where a test starts.
+
+    A test that starts off Dₖ is held to the nearer of two tracks (the module docstring,
+    "Reference"): Dₖ joined to the start, for a mechanism whose constraint brings the hand
+    back onto the demonstrated path, and Dₖ carried to the start, for one that moves the
+    hand parallel to it (a drawer pulled from a lever turned less far than the
+    demonstrator's).
 
     Args:
         demonstrated: Dₖ's points (m, 3) [m], from pₛ to pₑ.
@@ -156,40 +184,67 @@ class Reference:
         start = np.asarray(start, dtype=np.float64)
         nearest = int(np.argmin(np.linalg.norm(demonstrated - start, axis=1)))
         nearest = min(nearest, len(demonstrated) - 2)  # keep at least Dₖ's last stretch
-        self.path = Polyline(np.vstack([start, demonstrated[nearest:]]))
-        self.end = self.path.points[-1]
-        self.next_head: Polyline | None = None
+        head = None
         if following is not None and len(following) >= 2:
-            self.next_head = Polyline(np.asarray(following, dtype=np.float64)).head(
-                2 * DEVIATION_LIMIT_M
-            )
+            head = Polyline(np.asarray(following, dtype=np.float64)).head(2 * DEVIATION_LIMIT_M)
+        joined = _Track(Polyline(np.vstack([start, demonstrated[nearest:]])), head)
+        self._tracks = [joined]
+        # Carried across Dₖ only: an offset along it is where along Dₖ the test starts.
+        chord = demonstrated[-1] - demonstrated[0]
+        chord /= max(float(np.linalg.norm(chord)), 1e-12)
+        offset = start - demonstrated[0]
+        offset -= (offset @ chord) * chord
+        if float(np.linalg.norm(offset)) > EVENT_TOLERANCE_M:
+            carried_head = None if head is None else Polyline(head.points + offset)
+            self._tracks.append(_Track(Polyline(demonstrated + offset), carried_head))
+        self.path = joined.path
+        self.end = joined.end
+        self.next_head = head
 
     @property
     def length_m(self) -> float:
         return self.path.length_m
 
-    def closest(self, x: NDArray[np.float64]) -> tuple[float, float]:
-        """(distance [m] of ``x`` (3,) from Dₖ, arc length [m] of its nearest point)."""
-        return self.path.closest(x)
+    def nearest(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        """(distance [m] of ``x`` (3,) from the nearer track, how far [m] its nearest point
+        lies short of that track's pₑ)."""
+        return min(track.nearest(x) for track in self._tracks)
 
     def takes_up_next(
         self, onset: NDArray[np.float64], fired: NDArray[np.float64], tolerance_m: float
     ) -> bool:
         """Whether a breaking event that began at ``onset`` (3,) and fired at ``fired`` (3,)
         [m] took up the next demonstrated motion (see the module docstring)."""
-        if self.next_head is None:
-            return False
-        near_end = float(np.linalg.norm(onset - self.end)) <= DEVIATION_LIMIT_M
-        return near_end and self.next_head.closest(fired)[0] <= tolerance_m
+        return any(
+            track.next_head is not None
+            and float(np.linalg.norm(onset - track.end)) <= DEVIATION_LIMIT_M
+            and track.next_head.closest(fired)[0] <= tolerance_m
+            for track in self._tracks
+        )
 
-    def breaks_along_next(self, onset: NDArray[np.float64], fired: NDArray[np.float64]) -> bool:
-        """Whether a breaking event's motion, from ``onset`` to ``fired`` (3,) [m], runs along
-        the next segment's direction (see the module docstring)."""
+    def breaks_along_next(self, positions: NDArray[np.float64], onset: int) -> bool:
+        """Whether a breaking event's motion, from ``positions[onset]`` to the last of the
+        positions (n, 3) [m], runs along the next segment's direction (the module
+        docstring, "Giving way ..."). The test's own motion just before the onset goes on
+        while the mechanism gives way, so where the next direction differs from it, only
+        what the event added across it is compared."""
         if self.next_head is None:
             return False
         head = self.next_head.points
         ahead = head[-1] - head[0]
-        moved = fired - onset
+        moved = positions[-1] - positions[onset]
+        before = np.flatnonzero(
+            np.linalg.norm(positions[: onset + 1] - positions[onset], axis=1)
+            >= BREAKING_DISTANCE_M / 2
+        )
+        if before.size:
+            own = positions[onset] - positions[before[-1]]
+            own /= np.linalg.norm(own)
+            across = ahead - (ahead @ own) * own
+            if float(np.linalg.norm(across)) >= np.sin(np.deg2rad(NEXT_ANGLE_DEG)) * float(
+                np.linalg.norm(ahead)
+            ):
+                ahead, moved = across, moved - (moved @ own) * own
         norms = float(np.linalg.norm(ahead)) * float(np.linalg.norm(moved))
         if norms < 1e-12:
             return False
@@ -197,8 +252,13 @@ class Reference:
 
     def deviation(self, x: NDArray[np.float64]) -> float:
         """Distance [m] of ``x`` from the reference, with the event's room around pₑ."""
-        near_end = max(0.0, float(np.linalg.norm(x - self.end)) - BREAKING_DISTANCE_M)
-        return min(self.closest(x)[0], near_end)
+        return min(
+            min(
+                track.nearest(x)[0],
+                max(0.0, float(np.linalg.norm(x - track.end)) - BREAKING_DISTANCE_M),
+            )
+            for track in self._tracks
+        )
 
 
 def event_onset(positions: NDArray[np.float64], event: str) -> int:
@@ -225,7 +285,7 @@ def judge(
     ``safety_stop`` is the daemon's reason if a safety stop ended it."""
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     length = reference.length_m
-    reached = any(length - reference.closest(x)[1] <= event_tolerance_m for x in positions)
+    reached = any(reference.nearest(x)[1] <= event_tolerance_m for x in positions)
     if safety_stop:
         return Judgement(Verdict.SAFETY_STOP, np.nan, event, np.nan, length, safety_stop, reached)
     if len(positions) == 0:
@@ -238,12 +298,13 @@ def judge(
     if not event:
         detail = "no contact event"
         return Judgement(Verdict.NO_EVENT, deviation, "", np.nan, length, detail, reached)
-    at = reference.closest(positions[onset])[1]
+    short_of_end = reference.nearest(positions[onset])[1]
+    at = max(0.0, length - short_of_end)
     next_motion = event == "breaking" and (
         reference.takes_up_next(positions[onset], positions[-1], event_tolerance_m)
-        or reference.breaks_along_next(positions[onset], positions[-1])
+        or reference.breaks_along_next(positions, onset)
     )
-    if length - at > event_tolerance_m and not next_motion:
+    if short_of_end > event_tolerance_m and not next_motion:
         detail = f"early {event} event at {at * 1e3:.0f} of {length * 1e3:.0f} mm"
         return Judgement(Verdict.EARLY_EVENT, deviation, event, at, length, detail, reached)
     detail = (

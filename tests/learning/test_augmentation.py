@@ -211,12 +211,40 @@ def test_a_latch_that_clears_before_the_demonstrator_stopped_turning_is_not_earl
     cleared = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [-0.011, 0, -0.04])])
     judged = judge(reference, cleared, "breaking")
     assert judged.valid and judged.detail.startswith("breaking at 40 of 60 mm"), judged
-    assert reference.breaks_along_next(cleared[29], cleared[-1])
+    assert reference.breaks_along_next(cleared, 29)
     sideways = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [0, 0.011, -0.04])])
     assert judge(reference, sideways, "breaking").verdict is Verdict.EARLY_EVENT
     assert judge(reference, line([0, 0, 0], [0, 0, -0.04]), "making").verdict is (
         Verdict.EARLY_EVENT
     )
+
+
+def test_a_break_that_carries_on_the_tests_own_motion_is_judged_by_what_it_added() -> None:
+    """The handle pushed down (Dₖ, -z) and pulled (Dₖ₊₁, -x): while the latch clears the ECE
+    keeps pushing down, so the break moves 11 mm along -x and 7 mm along -z (32° off the
+    pull). What it added across the push is the pull: valid. The same push with a break
+    along +y is early."""
+    push = np.linspace([0, 0, 0], [0, 0, -0.06], 61)
+    pull = np.linspace([0, 0, -0.06], [-0.1, 0, -0.06], 101)
+    reference = Reference(push, push[0], pull)
+    mixed = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [-0.011, 0, -0.047])])
+    assert judge(reference, mixed, "breaking").valid
+    sideways = np.vstack([line([0, 0, 0], [0, 0, -0.04]), line([0, 0, -0.04], [0, 0.011, -0.047])])
+    assert judge(reference, sideways, "breaking").verdict is Verdict.EARLY_EVENT
+
+
+def test_a_test_that_starts_beside_the_demonstration_may_run_parallel_to_it() -> None:
+    """A drawer pulled from a lever let go 15 mm short of the demonstrator's: the pull runs
+    along the demonstrated line carried to the start, valid; the same start with a run that
+    strays 12 mm off that line halfway deviates."""
+    start = np.array([0.0, 0.015, 0.0])
+    reference = Reference(SEGMENT, start)
+    parallel = line(start.tolist(), [0.04, 0.015, 0])
+    assert judge(reference, parallel, "making").valid
+    detour = np.vstack(
+        [line(start.tolist(), [0.02, 0.015, 0.012]), line([0.02, 0.015, 0.012], [0.04, 0.015, 0])]
+    )
+    assert judge(reference, detour, "making").verdict is Verdict.DEVIATED
 
 
 def test_a_judgement_says_whether_the_test_got_to_the_end() -> None:
