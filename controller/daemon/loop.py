@@ -717,7 +717,7 @@ class ControlLoop:
             raise LoopError(f"{FT_SILENT}: the force limit is blind; not moving", "force_torque")
         first = self._skill_input(tick, 0.0)
         self.runner.start(plan, first, self._limits, tick.state.time_s)
-        self._executor = CommandExecutor(tick.state.ee_pose, self._q_nominal)
+        self._executor = CommandExecutor(tick.state.ee_pose, self._q_nominal, self.arm.limits)
         self._skill_force_over = 0
         self._set_mode(Mode.SKILL, f"skill {plan.id}", None)
         self.events.publish(

@@ -32,6 +32,7 @@ from controller.laws import (
 )
 from controller.laws.teach import TeachMode
 from drivers.arm import ArmState
+from drivers.panda.limits import PANDA_LIMITS, PandaLimits
 
 
 class Mode(StrEnum):
@@ -115,15 +116,30 @@ class TwistFollower:
         return self._law.torques(tick.state, tick.terms, self.twist, tick.dt_s)
 
 
+#: Inside this of a joint limit [rad], a ``Wrench`` command's null-space torque pushes the
+#: joint back (docs/architecture.md, "Control": joint limits under eq. 5).
+LIMIT_ZONE_RAD = 0.5
+#: Its stiffness [Nm/rad]: 13.5 Nm at the safety stop's 0.05 rad margin.
+LIMIT_NM_PER_RAD = 30.0
+
+
 class CommandExecutor:
     """Turns a skill's command into torques with the daemon's shared laws.
 
     One velocity impedance (for ``Twist``) and one Cartesian impedance per gain set (for
-    ``Pose``) live as long as the skill; ``Wrench`` goes through eq. 5 with the posture spring.
+    ``Pose``) live as long as the skill; ``Wrench`` goes through eq. 5 with the posture spring
+    and, in the null space too, a push away from joint limits: an ECE leaves orientation to
+    the mechanism, and a lever that turns the hand can lead the arm's redundancy into a limit.
     """
 
-    def __init__(self, pose: NDArray[np.float64], q_nominal: NDArray[np.float64]) -> None:
+    def __init__(
+        self,
+        pose: NDArray[np.float64],
+        q_nominal: NDArray[np.float64],
+        limits: PandaLimits = PANDA_LIMITS,
+    ) -> None:
         self._q_nominal = q_nominal.copy()
+        self._q_min, self._q_max = limits.q_min_rad, limits.q_max_rad
         self._pose = CartesianImpedance(q_nominal=q_nominal)
         self._by_gains: dict[tuple[float, ...], CartesianImpedance] = {}
         self._twist = TwistFollower(pose, q_nominal)
@@ -143,6 +159,9 @@ class CommandExecutor:
         if isinstance(command, Wrench):
             state = tick.state
             tau_null = self._null_k * (self._q_nominal - state.q) - self._null_d * state.dq
+            tau_null += kernels.joint_limit_avoidance(
+                state.q, self._q_min, self._q_max, LIMIT_ZONE_RAD, LIMIT_NM_PER_RAD
+            )
             return kernels.operational_space_torques(  # type: ignore[no-any-return]
                 tick.terms.jacobian, command.wrench, tick.terms.coriolis, tau_null
             )

@@ -60,6 +60,22 @@ def operational_space_torques(jacobian, wrench, tau_dyn, tau_null):
 
 
 @njit(cache=True)
+def joint_limit_avoidance(q, q_min, q_max, zone_rad, stiffness):
+    """Joint torques (7,) [Nm] pushing each joint inside ``zone_rad`` of a limit back, by
+    ``stiffness`` [Nm/rad] times its depth in the zone; zero elsewhere. Meant for the null
+    space, where it steers the arm's redundancy away from its limits without moving the task."""
+    out = np.zeros(7)
+    for j in range(7):
+        below = zone_rad - (q[j] - q_min[j])
+        above = zone_rad - (q_max[j] - q[j])
+        if below > 0.0:
+            out[j] += stiffness * below
+        if above > 0.0:
+            out[j] -= stiffness * above
+    return out
+
+
+@njit(cache=True)
 def impedance_torques(
     jacobian,
     q,

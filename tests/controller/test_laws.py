@@ -7,10 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from controller.laws import operational_space_torques, pose_error
+from controller.daemon.modes import CommandExecutor, Tick
+from controller.daemon.skills.base import Wrench
+from controller.laws import ModelTerms, operational_space_torques, pose_error
+from controller.laws.kernels import joint_limit_avoidance
 from controller.laws.pose_error import rotation_error
+from drivers.arm import ArmState
 from drivers.panda.kinematics import pose_jacobian
-from drivers.panda.limits import PANDA_LIMITS
+from drivers.panda.limits import PANDA_LIMITS, PandaLimits
 from drivers.spatial import so3_exp
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
@@ -62,3 +66,40 @@ def test_pose_error_is_position_then_rotation() -> None:
     target[:3, 3] = [0.1, -0.2, 0.3]
     target[:3, :3] = so3_exp(np.array([0.0, 0.2, 0.0]))
     assert np.allclose(pose_error(target, current), [0.1, -0.2, 0.3, 0.0, 0.2, 0.0])
+
+
+def test_joint_limit_avoidance_pushes_only_inside_its_zone() -> None:
+    lo, hi = PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad
+    middle = (lo + hi) / 2
+    assert np.all(joint_limit_avoidance(middle, lo, hi, 0.5, 30.0) == 0.0)
+    q = middle.copy()
+    q[5] = hi[5] - 0.1  # joint 6, 0.4 rad deep in the zone below its upper limit
+    q[1] = lo[1] + 0.3  # joint 2, 0.2 rad deep above its lower limit
+    tau = joint_limit_avoidance(q, lo, hi, 0.5, 30.0)
+    assert np.isclose(tau[5], -12.0) and np.isclose(tau[1], 6.0)
+    assert np.count_nonzero(tau) == 2
+
+
+def test_a_wrench_command_near_a_limit_pushes_back_without_moving_the_task() -> None:
+    """The push away from a joint limit goes through eq. 5's null space: the torques differ
+    from those far from the limit only by ones that exert no wrench at the hand, and those
+    turn joint 6 away from its limit."""
+    # Pulling a drawer whose lever turned the hand 40°: joint 6 is 0.33 rad from its limit,
+    # and the arm's self-motion moves it.
+    q = np.array([-1.32, 0.83, 0.94, -2.31, -1.33, 3.42, 0.15])
+    jac = pose_jacobian(q)[1]
+    command = Wrench(np.array([-10.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+
+    def torques(q_max: np.ndarray) -> np.ndarray:
+        limits = PandaLimits(q_max_rad=q_max)
+        executor = CommandExecutor(np.eye(4), q, limits)
+        state = ArmState(0.0, q, np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.eye(4))
+        tick = Tick(state, ModelTerms(jac, np.zeros(7)), np.zeros(6), np.zeros(6), 0.0, 1e-3)
+        return executor.torques(command, tick)
+
+    far = PANDA_LIMITS.q_max_rad + 1.0  # no joint within the zone
+    near = torques(PANDA_LIMITS.q_max_rad) - torques(far)
+    assert np.abs(near).max() > 0.1
+    assert np.allclose(np.linalg.solve(jac @ jac.T, jac @ near), 0.0, atol=1e-9)
+    null = np.linalg.svd(jac)[2][-1]  # the arm's self-motion direction
+    assert null[5] * (null @ near) < 0  # along it, the push turns joint 6 down from its limit
