@@ -173,6 +173,12 @@ class Stream(Generic[T]):
                 self.received += 1
                 self._arrived.notify_all()
 
+    @property
+    def last_arrival_ns(self) -> int:
+        """This process's wall clock [ns] when the newest message arrived; 0 before one."""
+        with self._arrived:
+            return 0 if self._newest is None else self._newest[1]
+
     def next(self, timeout_s: float = 1.0) -> T:
         """The oldest buffered message, waiting up to ``timeout_s``; raises TimeoutError."""
         deadline = time.monotonic() + timeout_s

@@ -5,6 +5,12 @@ timing (docs/architecture.md, Processes), so the camera renders in its own proce
 posts the generalised positions of a capture, the worker renders colour and z-depth into
 shared memory, adds D435i-like noise, and signals completion.
 
+Requests and completions travel as bytes on two pipes, never through multiprocessing's
+Event: its set() waits for every waiter to wake and acknowledge, and its is_set() takes a
+lock the other side may hold, so a renderer that stalls (stopped, swapped out, stuck in a
+driver) would stall the physics step that posts to it, and with it the 1 kHz loop. A pipe
+write of a few bytes to an idle reader never blocks, and the physics side only polls.
+
 The worker exits when its parent does, however the parent ends: a SIGKILLed daemon would
 otherwise leave it waiting for requests forever, and with it multiprocessing's resource
 tracker (which exits, unlinking the shared memory, once no process holds its pipe).
@@ -17,6 +23,7 @@ import os
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from multiprocessing.shared_memory import SharedMemory
 from multiprocessing.synchronize import Event
 
@@ -34,6 +41,7 @@ COLOR_NOISE_STD = 2.0  # [intensity levels]
 STARTUP_TIMEOUT_S = 60.0
 #: How often an idle worker checks that its parent still lives [s].
 PARENT_CHECK_S = 0.25
+_RENDER, _STOP = b"r", b"s"
 
 
 @dataclass(frozen=True)
@@ -110,9 +118,8 @@ class RenderWorker:
         self._color = np.ndarray((h, w, 3), np.uint8, self._color_shm.buf)
         self._depth = np.ndarray((h, w), np.uint16, self._depth_shm.buf)
         ctx = mp.get_context("spawn")
-        self._request = ctx.Event()
-        self._done = ctx.Event()
-        self._stop = ctx.Event()
+        wake, self._request = ctx.Pipe(duplex=False)  # physics -> worker: "render" or "stop"
+        self._done, done = ctx.Pipe(duplex=False)  # worker -> physics: a frame is ready
         ready = ctx.Event()
         self._nq, self._nmocap = nq, nmocap
         self.busy = False
@@ -124,9 +131,8 @@ class RenderWorker:
                 self._state_shm.name,
                 self._color_shm.name,
                 self._depth_shm.name,
-                self._request,
-                self._done,
-                self._stop,
+                wake,
+                done,
                 ready,
                 os.getpid(),
             ),
@@ -134,6 +140,8 @@ class RenderWorker:
             daemon=True,
         )
         self._process.start()
+        wake.close()  # the worker's ends
+        done.close()
         # Like a camera pipeline's start(): return once frames can be produced.
         if not ready.wait(STARTUP_TIMEOUT_S):
             self.close()
@@ -154,15 +162,18 @@ class RenderWorker:
         self._state[1 : 1 + nq] = qpos
         self._state[1 + nq : 1 + nq + 3 * nm] = mocap_pos.reshape(-1)
         self._state[1 + nq + 3 * nm :] = mocap_quat_wxyz.reshape(-1)
+        try:
+            self._request.send_bytes(_RENDER)
+        except OSError:
+            return False  # the worker is gone: ``alive`` says so
         self.busy = True
-        self._done.clear()
-        self._request.set()
         return True
 
     def poll(self) -> tuple[float, NDArray[np.uint8], NDArray[np.uint16]] | None:
         """The finished frame (capture time, colour, depth) if one is ready, else None."""
-        if not self.busy or not self._done.is_set():
+        if not self.busy or not self._done.poll(0):
             return None
+        self._done.recv_bytes()
         self.busy = False
         return float(self._state[0]), self._color.copy(), self._depth.copy()
 
@@ -171,11 +182,15 @@ class RenderWorker:
         return self._process.is_alive()
 
     def close(self) -> None:
-        self._stop.set()
-        self._request.set()
+        try:
+            self._request.send_bytes(_STOP)
+        except OSError:
+            pass  # the worker is gone
         self._process.join(timeout=5)
         if self._process.is_alive():
             self._process.kill()
+        self._request.close()
+        self._done.close()
         for shm in (self._state_shm, self._color_shm, self._depth_shm):
             shm.close()
             shm.unlink()
@@ -195,9 +210,8 @@ def _worker_main(
     state_name: str,
     color_name: str,
     depth_name: str,
-    request: Event,
-    done: Event,
-    stop: Event,
+    wake: Connection,
+    done: Connection,
     ready: Event,
     parent_pid: int,
 ) -> None:
@@ -220,12 +234,11 @@ def _worker_main(
             # Polled rather than prctl(PR_SET_PDEATHSIG): that fires when the forking *thread*
             # ends, and the worker is started by the camera thread, or by the loop thread on
             # a scene reload. An orphan is re-parented, so its parent id changes.
-            if not request.wait(PARENT_CHECK_S):
+            if not wake.poll(PARENT_CHECK_S):
                 if os.getppid() != parent_pid:
                     break
                 continue
-            request.clear()
-            if stop.is_set() or os.getppid() != parent_pid:
+            if wake.recv_bytes() == _STOP or os.getppid() != parent_pid:
                 break
             qpos = state[1 : 1 + nq]
             mocap_pos = state[1 + nq : 1 + nq + 3 * nm].reshape(nm, 3)
@@ -233,7 +246,7 @@ def _worker_main(
             color, depth = renderer.render(qpos, mocap_pos, mocap_quat_wxyz)
             color_out[:] = color
             depth_out[:] = depth
-            done.set()
+            done.send_bytes(_RENDER)
     finally:
         renderer.close()
         del state, color_out, depth_out

@@ -1,11 +1,12 @@
 """The wrist camera's topics, published from a thread of their own.
 
 ``camera/<name>/color`` and ``camera/<name>/depth`` carry Foxglove ``RawImage`` (``rgb8`` and
-``16UC1`` in the camera's depth units) and ``camera/<name>/info`` a ``CameraCalibration`` with
-every frame. The thread waits in ``camera.read`` (which releases the interpreter lock), so it
-costs the loop only the encoding of each frame. The camera is connected in this thread too:
-the sim camera starts a render process, which takes a second or two, and the daemon is ready
-(and controlling the arm) before that.
+``16UC1`` in millimetres, as REP 118 has it, whatever unit the camera counts in) and
+``camera/<name>/info`` a ``CameraCalibration`` with every frame. The thread waits in
+``camera.read`` (which releases the interpreter lock), so it costs the loop only the
+encoding of each frame. The camera is connected in this thread too: the sim camera starts a
+render process, which takes a second or two, and the daemon is ready (and controlling the
+arm) before that.
 """
 
 from __future__ import annotations
@@ -14,15 +15,19 @@ import threading
 import time
 from collections.abc import Callable
 
+import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
+from numpy.typing import NDArray
 
 from controller.daemon.publishers import Output
 from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
 from drivers.errors import DeviceTimeoutError, DriverError
 
 FRAME_ID = "wrist_camera_optical"
+#: The depth topic's unit [m].
+MM = 0.001
 
 
 def calibration(intrinsics: CameraIntrinsics, stamp: Timestamp) -> CameraCalibration:
@@ -38,6 +43,15 @@ def calibration(intrinsics: CameraIntrinsics, stamp: Timestamp) -> CameraCalibra
         R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         P=[i.fx, 0.0, i.cx, 0.0, 0.0, i.fy, i.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
     )
+
+
+def _millimetres(frame: RgbdFrame) -> NDArray[np.uint16]:
+    """The frame's depth in mm counts (0: no data); a D405 counts in 0.1 mm, say."""
+    scale = frame.intrinsics.depth_scale_m
+    if scale == MM:
+        return frame.depth
+    counts = np.rint(frame.depth.astype(np.float64) * (scale / MM))
+    return np.clip(counts, 0, np.iinfo(np.uint16).max).astype(np.uint16)
 
 
 class CameraPublisher:
@@ -106,7 +120,7 @@ class CameraPublisher:
             height=i.height,
             encoding="16UC1",
             step=2 * i.width,
-            data=frame.depth.tobytes(),
+            data=_millimetres(frame).tobytes(),
         )
         self._depth.put(depth.SerializeToString(), log_ns)
         self._info.put(calibration(i, stamp).SerializeToString(), log_ns)

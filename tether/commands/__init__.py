@@ -15,6 +15,7 @@ from tether.commands import (
     run,
     scenes,
     teach,
+    vision,
 )
 
 COMMANDS: tuple[ModuleType, ...] = (
@@ -30,4 +31,5 @@ COMMANDS: tuple[ModuleType, ...] = (
     scenes,
     bench,
     certs,
+    vision,
 )
