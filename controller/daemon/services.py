@@ -7,9 +7,10 @@ taken by then is withdrawn, never applied late. docs/protocol.md lists every ser
 fields and lane; recordings are in ``recording_services``, and a backend plug-in adds services
 of its own (``controller.daemon.plugins``).
 
-The commands that move the arm (``mode``, ``skill/start``, a gripper move) are refused while
-another client holds the command lease (``controller.daemon.lease``); the check runs on the
-loop thread with the action, so no ``control/acquire`` slips in between. Stops never are.
+The commands that move the arm (``mode``, ``skill/start``, a gripper move, a world reset a
+backend does itself) are refused while another client holds the command lease
+(``controller.daemon.lease``); the check runs on the loop thread with the action, so no
+``control/acquire`` slips in between. Stops never are.
 """
 
 from __future__ import annotations
@@ -338,6 +339,7 @@ class Services:
         if plugin.can_reset_world:
 
             def reset(loop: ControlLoop) -> pb.WorldResetReply:
+                loop.lease.command(request.client)
                 how = plugin.reset_world(loop)  # and on the same tick, forget the old world
                 return pb.WorldResetReply(state_seq=loop.resync("world reset"), how=how)
 

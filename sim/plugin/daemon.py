@@ -136,6 +136,7 @@ class _SimServices:
         seed, sim = self._seed(request), self.plugin.sim
 
         def reset(loop: ControlLoop) -> spb.SceneReply:
+            loop.lease.command(request.client)
             sim.reset_simulation(seed)
             state_seq = loop.resync("simulation reset")
             return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
@@ -149,6 +150,7 @@ class _SimServices:
             return spb.SceneReply(scene=sim.scene_name)
 
         def load(loop: ControlLoop) -> spb.SceneReply:
+            loop.lease.command(request.client)
             arm = loop.arm
             if loop.mode is not Mode.STOPPED:
                 arm.stop_control()
@@ -180,6 +182,7 @@ class _SimServices:
         sensor = self.daemon.devices.force_torque
 
         def demonstrate(loop: ControlLoop) -> spb.DemonstrateReply:
+            loop.lease.command(request.client)
             sim.reset_simulation(seed)
             state_seq = loop.resync("simulation reset for a demonstration")
             loop.request_mode(Mode.TEACH)

@@ -11,6 +11,7 @@ import pytest
 from controller.client import RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
+from sim.plugin.client import SimClient
 from tests.integration.lease_checks import check_the_lease, refused_by
 from tether.daemon_process import DaemonProcess
 
@@ -60,3 +61,18 @@ def test_a_malformed_acquire_is_refused_and_nothing_held(
         )
     assert refused.value.field == field if field else refused.value.field, refused.value
     assert robot.info().control_holder == ""
+
+
+def test_a_world_reset_by_another_client_is_refused_while_the_lease_is_held(
+    robot: TetherClient, second: TetherClient
+) -> None:
+    """A sim reset or scene load moves the arm as surely as a twist: the plug-in's services
+    and the daemon's own world reset are refused for anyone but the holder."""
+    other_sim = SimClient(second)
+    with robot.control():
+        refused_by(other_sim.reset, robot.name)
+        refused_by(lambda: other_sim.load_scene("empty"), robot.name)
+        refused_by(lambda: second.reset_world("not mine"), robot.name)
+        assert other_sim.ground_truth() is not None  # reading is not commanding
+        SimClient(robot).reset()  # the holder may
+    other_sim.reset()  # released: anyone may again
