@@ -7,7 +7,11 @@ for memory, from /proc of the daemon process, sampled every second (reading /pro
 daemon nothing, unlike a query).
 
 It first runs ``tether.bench.floor`` (a lone Python loop, nothing of Tether in it) for 3 s:
-``host_floor`` is what this machine allows any Python 1 kHz loop right now.
+``host_floor`` is what this machine allows any Python 1 kHz loop right now; then
+``tether.bench.rig_tick``: ``rig_tick_us`` is what one tick of the bare rig costs (physics,
+model terms, law, write), phase by phase. ``ratios`` sets the daemon's numbers over those
+two, measured in the same run: a timing is judged as a ratio, these hosts differing 2× and
+more in speed.
 
 Targets (the issue's, from libfranka's 1 kHz contract and Polymetis' 0.22–0.31 ms controller
 latency): period jitter p99 <= 100 µs, late_fraction < 0.001, peak RSS <= 400 MB and flat.
@@ -21,7 +25,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from controller.client import TetherClient
 from controller.protocol.codec import message_dict
@@ -37,6 +43,34 @@ def _proc_memory_mb(pid: int) -> tuple[float, float]:
             if key in ("VmRSS", "VmHWM"):
                 values[key] = int(rest.split()[0]) / 1024.0
     return values.get("VmRSS", 0.0), values.get("VmHWM", 0.0)
+
+
+def _measure_apart(module: str, *args: str) -> dict[str, Any]:
+    """What ``python -m module args`` prints (one JSON object), measured in a process of its
+    own so nothing of this one's runs beside it."""
+    done = subprocess.run(
+        [sys.executable, "-m", module, *args], capture_output=True, text=True, check=True
+    )
+    result: dict[str, Any] = json.loads(done.stdout)
+    return result
+
+
+def _ratios(
+    report: Mapping[str, Any], floor: Mapping[str, Any], rig_tick: Mapping[str, Any]
+) -> dict[str, float | None]:
+    """The daemon's numbers over their references from the same run (the targets' terms:
+    work p50 over the bare rig tick's, late fraction and jitter p99 over the floor's)."""
+
+    def over(value: float | None, reference: float | None) -> float | None:
+        if value is None or not reference:
+            return None
+        return round(value / reference, 2)
+
+    return {
+        "work_p50_over_rig_tick_p50": over(report["work_us"]["p50"], rig_tick["tick"]["p50"]),
+        "late_fraction_over_floor": over(report["late_fraction"], floor["late_fraction"]),
+        "jitter_p99_over_floor": over(report["jitter_us"]["p99"], floor["jitter_us_p99"]),
+    }
 
 
 def run_loop_bench(
@@ -56,14 +90,8 @@ def run_loop_bench(
         str(switch_interval_us),
     ]
     args += ["--camera-hz", "15"] if camera else ["--no-camera"]
-    floor = json.loads(
-        subprocess.run(
-            [sys.executable, "-m", "tether.bench.floor", "3", "150"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    floor = _measure_apart("tether.bench.floor", "3", "150")
+    rig_tick = _measure_apart("tether.bench.rig_tick", "3000")
     with (
         tempfile.TemporaryDirectory() as tmp,
         DaemonProcess([*args, "--record-dir", tmp]) as daemon,
@@ -130,6 +158,8 @@ def run_loop_bench(
         "switch_interval_us": switch_interval_us,
         "daemon_start_s": round(daemon.start_s, 2),
         "host_floor": floor,
+        "rig_tick_us": rig_tick,
+        "ratios": _ratios(report, floor, rig_tick),
         "host": {"cpus": os.cpu_count(), "load_1min": round(os.getloadavg()[0], 2)},
         "daemon_threads": len(info.threads),
     }

@@ -1,0 +1,30 @@
+"""The loop bench's references: the bare rig tick measured phase by phase, and the daemon's
+numbers set over it and over the host floor."""
+
+from __future__ import annotations
+
+from tether.bench.loop import _ratios
+from tether.bench.rig_tick import PHASES, measure_rig_tick
+
+
+def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
+    result = measure_rig_tick(ticks=200)
+    assert result["ticks"] == 200
+    phases = [result[name] for name in PHASES]
+    tick = result["tick"]
+    assert all(0 < p["p50"] <= p["p99"] for p in [*phases, tick])  # type: ignore[index]
+    assert tick["p50"] >= max(p["p50"] for p in phases)  # type: ignore[index]
+
+
+def test_ratios_are_the_daemons_numbers_over_the_same_runs_references() -> None:
+    report = {"work_us": {"p50": 300.0}, "late_fraction": 0.004, "jitter_us": {"p99": 50.0}}
+    floor = {"late_fraction": 0.002, "jitter_us_p99": 0.5}
+    rig_tick = {"tick": {"p50": 120.0}}
+    assert _ratios(report, floor, rig_tick) == {
+        "work_p50_over_rig_tick_p50": 2.5,
+        "late_fraction_over_floor": 2.0,
+        "jitter_p99_over_floor": 100.0,
+    }
+    # A floor with no late tick at all gives no ratio rather than a division by zero.
+    quiet = {"late_fraction": 0.0, "jitter_us_p99": 0.5}
+    assert _ratios(report, quiet, rig_tick)["late_fraction_over_floor"] is None
