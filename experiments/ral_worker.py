@@ -74,6 +74,10 @@ class RalWorker:
             spec.params.get("grasp"),
         )
         self.sim.load_scene(str(scene.path), seed=spec.seed)
+        if self.client.state().mode == "stopped":
+            # The last trial ended in a reflex (a joint-velocity stop, say): the daemon keeps
+            # the arm stopped across a scene load until a client asks, as a user would.
+            self.client.set_mode("hold")
         self.client.bias_ft(samples=50)
         methods = self.methods[spec.params.get("demo", "default")]
         method = str(spec.params.get("method", spec.method))

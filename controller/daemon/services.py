@@ -323,6 +323,11 @@ class Services:
         if sensor is None:
             raise RequestError("samples", "this robot has no F/T sensor")
         samples = integer(given(request, "samples", 100), "samples", 1, 10_000)
+        if self.loop.mode is Mode.STOPPED and self.daemon.devices.arm.paced_by_caller:
+            # A self-paced world steps with the loop's arm, which a stop leaves on its brakes.
+            raise RequestError(
+                "mode", "the arm is stopped, and this world steps only with it: recover first"
+            )
         sensor.bias(samples)
         sample = sensor.read(timeout_s=0.5)
         return pb.FtBiasReply(
