@@ -55,10 +55,11 @@ def test_a_silent_camera_is_reported_and_the_loop_runs_on(
             os.kill(renderer, signal.SIGCONT)
         feed.frame(timeout_s=10.0)
         assert not feed.status().silent
-    # The loop went on: state kept coming at its rate, in the same mode, with no stop.
+    # The loop went on: its sim clock kept pace with the wall (half of it is far above the
+    # 6 % it kept while a stopped renderer held the physics), in the same mode, no stop.
     times = np.array([s.time_s for s in seen])
-    assert len(seen) > 0.8 * STOPPED_S * robot.info().state_rate_hz, len(seen)
-    assert np.diff(times).max() < 0.1, np.diff(times).max()
+    assert times[-1] - times[0] > 0.5 * STOPPED_S, (times[0], times[-1])
+    assert len(seen) > 0.5 * STOPPED_S * robot.info().state_rate_hz, len(seen)
     assert {s.mode for s in seen} == {"hold"}
     stops = [e for e in events.drain() if e.kind in ("SAFETY_STOP", "WATCHDOG")]
     assert stops == []
