@@ -61,8 +61,17 @@ class LearnedMethods:
             augmented,
         )
 
+    @classmethod
+    def from_policy(cls, policy: dict[str, Any]) -> LearnedMethods:
+        """A policy file's JSON alone, with no demonstration: only ``augmented`` runs (the
+        policy as it is); the methods that learn from a demonstration have none."""
+        empty = np.empty((0, 3))
+        return cls({}, np.empty(0), empty, np.empty((0, 3, 3)), empty, policy)
+
     def skill(self, method: str, ee_pose: NDArray[np.float64], seed: int) -> dict[str, Any]:
         """The skill description that runs ``method`` from the robot's pose ``ee_pose``."""
+        if method != "augmented" and not self.times_s.size:
+            raise ValueError(f"method {method!r} learns from a demonstration, and none was given")
         if method in ("ours", "ral", "augmented"):
             policy = self.policy
             if method == "augmented":

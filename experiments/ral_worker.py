@@ -59,6 +59,8 @@ class RalWorker:
             name: LearnedMethods.from_demo(load_demonstration(path), policies.get(name))
             for name, path in demos.items()
         }
+        for name, policy in policies.items():  # a policy file without its demonstration
+            self.methods.setdefault(name, LearnedMethods.from_policy(policy))
         self.scenes = Path(tempfile.mkdtemp(prefix=f"tether-trials-{index}-"))
         self.daemon = DaemonProcess(DAEMON_ARGS).start()
         self.client = TetherClient(transport=self.daemon.transport, name=f"experiment-{index}")

@@ -107,9 +107,17 @@ def trial_scene(
             "lever_length_m": lever.lever_length_m + offset / 2,
         }
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"{instance}-{seed}.toml"
+    path = out_dir / f"{spec.name}-{seed}.toml"
     path.write_text(tomli_w.dumps(table))
     load_spec(path)  # the draw must still be a valid mechanism
     return TrialScene(
-        instance, path, float(dx), float(dy), float(yaw - base.yaw_deg), scale, offset, along, about
+        spec.name,
+        path,
+        float(dx),
+        float(dy),
+        float(yaw - base.yaw_deg),
+        scale,
+        offset,
+        along,
+        about,
     )

@@ -118,6 +118,7 @@ def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> N
             "ral-transfer",
             "ral-orientation",
             "ral-cabinet",
+            "sweep",
             "ral-geometric",
         }
     )

@@ -2,7 +2,9 @@
 the paper's, and save JSON (with every trial) and a PNG.
 
 ``ral-*`` are the RA-L paper's tables (``experiments/ral.py``); ``aug-*`` the augmentation
-paper's opening experiments (``experiments/aug.py``)."""
+paper's opening experiments (``experiments/aug.py``). ``sweep --specs DIR (--policy FILE |
+--demo DEMO --method M)`` runs one policy on every mechanism spec in a folder, a row per spec
+(``experiments/sweep.py``)."""
 
 from __future__ import annotations
 
@@ -21,7 +23,8 @@ PAPER_TRIALS = {
     "aug-drawer": 10,
     "aug-chain": 10,
 }
-NAMES = tuple(PAPER_TRIALS)
+NAMES = (*PAPER_TRIALS, "sweep")
+SWEEP_TRIALS = 10
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +41,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--out-dir", type=Path, default=Path("out/experiments"), help="for JSON, PNG, demos"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    sweep = parser.add_argument_group("sweep")
+    sweep.add_argument("--specs", type=Path, help="a folder of mechanism spec .toml files")
+    sweep.add_argument("--policy", type=Path, help="the policy file to run on each")
+    sweep.add_argument("--demo", type=Path, help="a demonstration to learn --method from")
+    sweep.add_argument("--method", default="ours", help="with --demo: ours, dmp, ... (ours)")
     parser.set_defaults(run=run)
 
 
@@ -45,13 +53,23 @@ def run(args: argparse.Namespace) -> int:
     from experiments.aug import EXPERIMENTS as AUG
     from experiments.ral import EXPERIMENTS, ExperimentConfig
 
-    trials = PAPER_TRIALS[args.name] if args.trials is None else args.trials
+    default = SWEEP_TRIALS if args.name == "sweep" else PAPER_TRIALS.get(args.name, 10)
+    trials = default if args.trials is None else args.trials
     if not 1 <= trials <= 1000:
         raise ValueError(f"--trials: {trials} outside [1, 1000]")
     if not 1 <= args.jobs <= 64:
         raise ValueError(f"--jobs: {args.jobs} outside [1, 64]")
     config = ExperimentConfig(trials, args.jobs, args.seed, args.out_dir)
-    result = {**EXPERIMENTS, **AUG}[args.name](config)
+    if args.name == "sweep":
+        from experiments.sweep import run_sweep
+
+        if args.specs is None:
+            raise ValueError("sweep: --specs DIR is required")
+        result = run_sweep(args.specs, config, args.policy, args.demo, args.method)
+    else:
+        if args.specs or args.policy or args.demo:
+            raise ValueError(f"{args.name}: --specs, --policy and --demo are for sweep")
+        result = {**EXPERIMENTS, **AUG}[args.name](config)
     json_path, png_path = result.save(args.out_dir)
     if args.json:
         print(json.dumps(result.to_json()))
