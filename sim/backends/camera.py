@@ -117,7 +117,9 @@ class SimCamera(RgbdCamera):
         d = self._world.data
         now = float(d.time)
         done = self._worker.poll()
-        if done is not None:
+        # A frame captured after now was posted before a reset, in the old world: delivered,
+        # it would hold every later frame back until the new clock caught up with it.
+        if done is not None and done[0] <= now + 1e-9:
             self._pending.append(done)
         if self._pending and self._pending[0][0] + self._latency_s <= now + 1e-9:
             captured, color, depth = self._pending.popleft()

@@ -31,6 +31,14 @@ def test_a_daemon_recording_has_every_channel_with_its_schema(
 ) -> None:
     topics = list(TOPIC_TYPES)
     assert robot.start_recording("all.mcap", topics, {"test": {"case": "all"}}) == "all.mcap"
+    try:
+        _record_everything(robot, record_dir, tmp_path)
+    finally:
+        if robot.recording_status().recordings:
+            robot.stop_recording("all.mcap")  # a failure here leaves no recording behind
+
+
+def _record_everything(robot: TetherClient, record_dir: Path, tmp_path: Path) -> None:
     frames: list[object] = []
     color = robot.session.declare_subscriber(robot.keys.camera("wrist", "color"), frames.append)
     events = robot.events()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Iterator
 
 import mujoco
@@ -152,6 +153,26 @@ def test_depth_of_the_table_plane_is_exact_to_2_mm(world_name: str) -> None:
             k.height // 2 - 5 : k.height // 2 + 5, k.width // 2 - 5 : k.width // 2 + 5
         ]
         assert abs(float(np.nanmean(center - center_expected))) < 0.002
+
+
+def test_a_frame_in_flight_at_a_reset_does_not_hold_the_camera_back(world_name: str) -> None:
+    """A render posted 3 s into a world and finished after the world was reset belongs to
+    the old world: frames of the new one come at once, not once its clock passes 3 s."""
+    with SimCamera(world=world_name, pace="fast", seed=2, width=64, height=48) as camera:
+        world = camera._world
+        for _ in range(3000):
+            world.step()
+        while not camera._worker.busy:
+            world.step()
+        world.reset()
+        before = camera._frame.sequence if camera._frame is not None else 0
+        while world.data.time < 1.0:
+            world.step()
+            time.sleep(0.0005)  # wall time for the renderer, ~2 s in all
+            if camera._frame is not None and camera._frame.sequence > before:
+                break
+        assert camera._frame is not None and camera._frame.sequence > before
+        assert camera._frame.time_s < 1.0
 
 
 def test_torques_beyond_the_limits_never_reach_the_motors(arm: SimArm) -> None:
