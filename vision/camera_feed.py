@@ -164,7 +164,6 @@ class CameraFeed:
         self._frames = 0
         self._rejected = 0
         self._last_error = ""
-        self._depths: dict[int, RawImage] = {}
 
     def status(self) -> FeedStatus:
         newest = self._color.last_arrival_ns
@@ -220,19 +219,22 @@ class CameraFeed:
         return CameraFrame(rgb, depth, camera_matrix(info), color.frame_id, stamp, received_ns)
 
     def _depth_at(self, stamp_ns: int) -> NDArray[np.float32]:
+        """The depth image of ``stamp_ns``: it follows its colour image on the wire, so
+        older ones are passed over and a newer one means it was lost."""
         deadline = time.monotonic() + PAIRING_S
         while True:
-            for item, _ in self._depth.drain():
-                if isinstance(item, RawImage):
-                    self._depths[item.timestamp.ToNanoseconds()] = item
-            for old in [s for s in self._depths if s < stamp_ns]:
-                del self._depths[old]
-            match = self._depths.pop(stamp_ns, None)
-            if match is not None:
-                return decode_depth(match)
-            if time.monotonic() > deadline:
-                raise FrameError(f"depth: no image with the colour image's stamp {stamp_ns}")
-            time.sleep(0.005)
+            try:
+                item, _ = self._depth.next(timeout_s=max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                break
+            if not isinstance(item, RawImage):
+                continue  # did not parse: this stamp's depth may still come
+            stamp = item.timestamp.ToNanoseconds()
+            if stamp == stamp_ns:
+                return decode_depth(item)
+            if stamp > stamp_ns:
+                break
+        raise FrameError(f"depth: no image with the colour image's stamp {stamp_ns}")
 
     def close(self) -> None:
         for stream in (self._color, self._depth, self._info):

@@ -198,7 +198,6 @@ class Reference:
             carried_head = None if head is None else Polyline(head.points + offset)
             self._tracks.append(_Track(Polyline(demonstrated + offset), carried_head))
         self.path = joined.path
-        self.end = joined.end
         self.next_head = head
 
     @property
