@@ -21,7 +21,7 @@ from drivers.schema import FORBID, Finite, limits
 from drivers.spec_error import SpecError
 from sim.mechanisms.base import Rgba
 from sim.mechanisms.contact import BIT_HAND, KNOB_CONTACT, STOP_LIMIT, add_wall_pair
-from sim.mechanisms.geometry import front_approach, grasp_quat_wxyz
+from sim.mechanisms.geometry import FRONT_GRASP_PITCH_RAD, front_approach, grasp_quat_wxyz
 
 #: Face-frame rail width and depth around an opening, and the drawer panel's overlap [m].
 RAIL_WIDTH_M = 0.03
@@ -233,11 +233,24 @@ def add_drawer(
     return drawer
 
 
-def front_grasp_quat_wxyz(bar_axis: tuple[float, float, float]) -> NDArray[np.float64]:
+#: A lever turns in its panel's plane and carries the welded hand with it, so a palm corner
+#: behind the panel's face plane is swept down onto the panel (a corner's distance to that
+#: plane does not change as the lever turns). From above at the fronts' 45° the palm's upper
+#: end sits 7.1 mm in front of the face with the nominal grasp and 1.8 mm behind it with the
+#: grasp turned 5° about the lever (the trial conditions' extreme), which stopped a trial's
+#: lever at 27°. At 40° it clears the face by 7.1-25.7 mm over those ±5°. A lower pitch
+#: takes the wrist (joint 5) toward its limit as the lever turns: at 30° the safety layer
+#: stopped the expert's demonstration on drawer_handle_1 within 0.05 rad of it.
+LEVER_GRASP_PITCH_RAD = float(np.deg2rad(40.0))
+
+
+def front_grasp_quat_wxyz(
+    bar_axis: tuple[float, float, float], pitch_rad: float = FRONT_GRASP_PITCH_RAD
+) -> NDArray[np.float64]:
     """MuJoCo's quaternion (w, x, y, z) of the end-effector frame at a bar on a front
-    (compartment frame), grasped from above-front:
+    (compartment frame), grasped from above-front at ``pitch_rad`` below the horizontal:
     the fingers close across the bar, in the plane of the approach for a level bar."""
-    approach = front_approach()
+    approach = front_approach(pitch_rad)
     axis = np.asarray(bar_axis, dtype=np.float64)
     if abs(axis[2]) > 0.5:  # upright bar: close the fingers across it, level
         return grasp_quat_wxyz(approach, np.array([0.0, 1.0, 0.0]))
@@ -365,7 +378,7 @@ def add_lever(
     handle.add_site(
         name=f"{prefix}grasp",
         pos=[x_lever, p.lever_length_m, 0.0],
-        quat=front_grasp_quat_wxyz((0.0, 1.0, 0.0)),
+        quat=front_grasp_quat_wxyz((0.0, 1.0, 0.0), LEVER_GRASP_PITCH_RAD),
         size=[0.004, 0, 0],
     )
 

@@ -147,6 +147,43 @@ def test_a_spec_s_grasp_moves_the_hand_along_the_knob_and_turns_it_about(
     assert abs(float(turn @ axis)) / np.linalg.norm(turn) > 0.999  # about the knob
 
 
+@pytest.mark.parametrize("about_deg", [-5.0, 5.0])
+@pytest.mark.parametrize(
+    "instance", ["drawer_handle_1", "drawer_handle_2", "cabinet_handle_drawer"]
+)
+def test_the_palm_stays_in_front_of_a_lever_s_panel_however_the_grasp_turns(
+    instance: str, about_deg: float, tmp_path: Path
+) -> None:
+    """A lever turns in its panel's plane and the welded hand with it, so a palm corner
+    behind the panel's face plane would be swept onto the panel before the latch clears.
+    Over the trial conditions' ±5° about the lever every corner stays 5 mm in front."""
+    spec = load_spec(instance)
+    path = tmp_path / f"{instance}_turned.toml"
+    path.write_text(spec.source.read_text() + f"\n[grasp]\nabout_deg = {about_deg}\n")
+    with SimArm(world=f"palm-{next(_worlds)}", scene=str(path), pace="fast", seed=0) as arm:
+        model, data = arm.world.model, arm.world.data
+        mechanism = arm.world.scene.mechanism
+        assert mechanism is not None
+        lever = model.body(mechanism.full(mechanism.grasp_body)).id
+        drawer = int(model.body_parentid[lever])
+        panel = int(model.body_geomadr[drawer])  # add_drawer's first geom: the panel
+        to_drawer = data.xmat[drawer].reshape(3, 3).T
+        face_x = float((to_drawer @ (data.geom_xpos[panel] - data.xpos[drawer]))[0])
+        face_x += float(model.geom_size[panel][0])
+        hand = model.body(RigNames.HAND).id
+        palm = next(
+            g
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] == hand and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+        )
+        rot, half = data.geom_xmat[palm].reshape(3, 3), model.geom_size[palm]
+        corners = [
+            to_drawer @ (data.geom_xpos[palm] + rot @ (half * np.array(s)) - data.xpos[drawer])
+            for s in itertools.product((-1.0, 1.0), repeat=3)
+        ]
+    assert min(c[0] for c in corners) - face_x > 0.005
+
+
 def _oracle_law(arm: SimArm):  # type: ignore[no-untyped-def]
     law = CartesianImpedance(ImpedanceGains(translational_n_per_m=2000, rotational_nm_per_rad=60))
     return lambda s, target, twist: law.torques(s, ModelTerms.of(arm.model, s), target, twist)
