@@ -50,6 +50,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     fuzz.add_argument("--no-floor", action="store_true", help="skip the host floor measurement")
     fuzz.add_argument("--json", action="store_true", help="print one JSON object")
     fuzz.set_defaults(run=_run_fuzz)
+    ipc = names.add_parser(
+        "ipc", help="1 kHz state records between processes: shared-memory ring vs pickled pipe"
+    )
+    ipc.add_argument("--seconds", type=float, default=5.0, help="per channel [s]")
+    ipc.add_argument("--json", action="store_true", help="print one JSON object")
+    ipc.set_defaults(run=_run_ipc)
     cluster = names.add_parser(
         "cluster", help="the same trials on the local pool and on a Ray cluster: wall times"
     )
@@ -136,6 +142,14 @@ def _run_fuzz(args: argparse.Namespace) -> int:
     print(json.dumps(result) if args.json else table(result))
     clean = result["crashes"] == 0 and result["unanswered"] == 0 and result["misapplied"] == 0
     return 0 if clean else 1
+
+
+def _run_ipc(args: argparse.Namespace) -> int:
+    from tether.bench.ipc import run_ipc_bench
+
+    _check_seconds(args.seconds)
+    _print(run_ipc_bench(args.seconds), args.json)
+    return 0
 
 
 def _run_cluster(args: argparse.Namespace) -> int:

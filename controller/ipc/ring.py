@@ -1,0 +1,235 @@
+"""A ring of fixed-size records in shared memory: how the daemon's processes pass state and
+commands at loop rate without a lock, a pickle or an allocation per record
+(docs/architecture.md, "Processes").
+
+One process writes; any number of processes read, each at its own pace. The records are a
+numpy structured dtype, so a record is a fixed number of bytes at a fixed place, and a
+reader copies it out with one assignment. Each slot carries a sequence word, a seqlock:
+the writer makes it odd, writes the record, then makes it even (2·n + 2 for the n-th
+record), so a reader that sees the same even word before and after its copy holds a whole
+record, and one that sees any other word knows the record was being written or was
+overwritten. A reader that falls a whole ring behind is told how many records it lost.
+
+Hand-written, not a library: ``multiprocessing.Queue`` pickles every record and takes a
+lock, zenoh's shared memory still goes through a session and a callback thread per sample,
+and no maintained package offers a seqlock ring of numpy records. The ordering argument
+relies on stores becoming visible in program order (x86-64's total store order, the robot
+PC's); the sequence words make a torn record detectable, never silently used.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from multiprocessing.shared_memory import SharedMemory
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: The header's "magic" word: b"TETHRING" read little-endian.
+MAGIC = int.from_bytes(b"TETHRING", "little")
+HEADER = np.dtype([("magic", "<u8"), ("layout", "<u8"), ("capacity", "<u8"), ("written", "<u8")])
+#: A reader retries a record this many times while the writer is in the middle of it.
+TORN_RETRIES = 64
+
+
+class RingError(ValueError):
+    """A ring could not be attached or used; the message names what does not match."""
+
+
+def layout_id(dtype: np.dtype) -> int:
+    """A 64-bit id of a record layout (field names, types, offsets), so that a process
+    built with another layout is refused instead of misreading the bytes."""
+    text = repr((dtype.descr, dtype.itemsize)).encode()
+    return zlib.crc32(text) | (zlib.adler32(text) << 32)
+
+
+@dataclass(frozen=True)
+class ReadResult:
+    """What ``RingReader.read`` copied: ``count`` consecutive records into ``out[:count]``
+    (``out[k]`` is record ``first + k``; records are numbered from 0), and ``lost``, the
+    records overwritten before this reader got to them."""
+
+    count: int
+    lost: int
+    first: int
+
+
+class RecordRing:
+    """A ring of ``capacity`` records of ``dtype`` in a named shared-memory block.
+
+    ``create`` makes one (the writer's side; its creator unlinks it with ``unlink``),
+    ``attach`` opens one by name in another process, checking that the layout matches.
+    """
+
+    def __init__(self, shm: SharedMemory, dtype: np.dtype, owner: bool) -> None:
+        self._shm = shm
+        self.dtype = np.dtype(dtype)
+        self._owner = owner
+        self._header = np.ndarray((1,), HEADER, buffer=shm.buf)
+        capacity = int(self._header["capacity"][0])
+        slot = np.dtype([("seq", "<u8"), ("record", self.dtype)], align=True)
+        self._slots = np.ndarray((capacity,), slot, buffer=shm.buf, offset=HEADER.itemsize)
+        self._seq = self._slots["seq"]
+        self._records = self._slots["record"]
+        self._written = self._header["written"]
+        self.capacity = capacity
+        self._next = int(self._written[0])
+
+    @staticmethod
+    def size_bytes(dtype: np.dtype, capacity: int) -> int:
+        slot = np.dtype([("seq", "<u8"), ("record", np.dtype(dtype))], align=True)
+        return HEADER.itemsize + capacity * slot.itemsize
+
+    @classmethod
+    def create(cls, dtype: np.dtype, capacity: int, name: str | None = None) -> RecordRing:
+        """A new, empty ring. Raises RingError for a capacity below 2 or a dtype with
+        object fields (a pointer means nothing in another process)."""
+        dtype = np.dtype(dtype)
+        if capacity < 2:
+            raise RingError(f"capacity: {capacity}; a ring holds at least 2 records")
+        if dtype.hasobject:
+            raise RingError(f"dtype: {dtype} has object fields, which cannot be shared")
+        shm = SharedMemory(name=name, create=True, size=cls.size_bytes(dtype, capacity))
+        header = np.ndarray((1,), HEADER, buffer=shm.buf)
+        header[0] = (MAGIC, layout_id(dtype), capacity, 0)
+        del header  # a view left alive would keep the block from closing
+        ring = cls(shm, dtype, owner=True)
+        ring._seq[:] = 0
+        return ring
+
+    @classmethod
+    def attach(cls, name: str, dtype: np.dtype) -> RecordRing:
+        """The ring called ``name``, made by another process with the same ``dtype``.
+        Raises RingError if there is none, or if it is not a ring of this layout."""
+        dtype = np.dtype(dtype)
+        try:
+            shm = SharedMemory(name=name)
+        except FileNotFoundError:
+            raise RingError(f"{name}: no such shared-memory ring") from None
+        try:
+            if shm.size < HEADER.itemsize:
+                raise RingError(f"{name}: {shm.size} bytes, too small for a ring's header")
+            header = np.ndarray((1,), HEADER, buffer=shm.buf)[0]
+            magic, layout, capacity = (int(header[k]) for k in ("magic", "layout", "capacity"))
+            del header
+            if magic != MAGIC:
+                raise RingError(f"{name}: not a record ring (magic {magic:#x})")
+            if layout != layout_id(dtype):
+                raise RingError(
+                    f"{name}: its records have another layout than {dtype} (a process of "
+                    "another version?)"
+                )
+            if shm.size < cls.size_bytes(dtype, capacity):
+                raise RingError(f"{name}: {shm.size} bytes, too small for {capacity} records")
+        except RingError:
+            shm.close()
+            raise
+        return cls(shm, dtype, owner=False)
+
+    @property
+    def name(self) -> str:
+        return self._shm.name
+
+    @property
+    def written(self) -> int:
+        """How many records have been written so far."""
+        return int(self._written[0])
+
+    def write(self, record: np.void | NDArray[np.void]) -> int:
+        """Append ``record`` (one record of ``dtype``, or a one-element array of it); returns
+        its sequence number. Only one process may write to a ring."""
+        n = self._next
+        i = n % self.capacity
+        self._seq[i] = 2 * n + 1  # odd: being written
+        self._records[i] = record
+        self._seq[i] = 2 * n + 2
+        self._written[0] = n + 1
+        self._next = n + 1
+        return n
+
+    def reader(self, from_start: bool = False) -> RingReader:
+        """A reader that gets the records written from now on (``from_start``: from the
+        oldest the ring still holds)."""
+        written = self.written
+        start = max(0, written - self.capacity) if from_start else written
+        return RingReader(self, start)
+
+    def close(self) -> None:
+        """Let go of the block in this process (views of it must be gone)."""
+        self._seq = self._records = self._written = None  # type: ignore[assignment]
+        self._header = self._slots = None  # type: ignore[assignment]
+        self._shm.close()
+
+    def unlink(self) -> None:
+        """Remove the block (its creator, once every process is done with it)."""
+        self._shm.unlink()
+
+
+class RingReader:
+    """One reader's cursor into a ring: ``read`` takes every record since the last call,
+    ``latest`` only the newest."""
+
+    def __init__(self, ring: RecordRing, start: int) -> None:
+        self._ring = ring
+        self.cursor = start
+
+    def _copy(self, n: int, out: NDArray[np.void]) -> bool | None:
+        """Copy record ``n`` into ``out`` (0-d or one element): True when whole, False when
+        overwritten by a later record, None when it is not (yet) written."""
+        ring = self._ring
+        i = n % ring.capacity
+        done = 2 * n + 2
+        for _ in range(TORN_RETRIES):
+            before = int(ring._seq[i])
+            if before == done - 1:
+                continue  # the writer is in the middle of it
+            if before < done:
+                return None  # the slot still holds an older record
+            if before > done:
+                return False  # a later lap overwrote it
+            out[...] = ring._records[i]
+            return int(ring._seq[i]) == done  # unchanged: the copy is whole
+        return None
+
+    def read(self, out: NDArray[np.void]) -> ReadResult:
+        """Copy the records written since the last read into ``out`` (an array of the
+        ring's dtype), at most ``len(out)`` of them, oldest first."""
+        ring = self._ring
+        written = ring.written
+        lost = 0
+        oldest = written - ring.capacity
+        if self.cursor < oldest:
+            lost = oldest - self.cursor
+            self.cursor = oldest
+        first = self.cursor
+        count = 0
+        while count < len(out) and self.cursor < written:
+            whole = self._copy(self.cursor, out[count : count + 1])
+            if whole is None:
+                break
+            if whole is False:  # lapped while reading
+                if count:
+                    break  # hand back the unbroken run; the next read counts the loss
+                skipped = max(ring.written - ring.capacity, self.cursor + 1) - self.cursor
+                lost += skipped
+                self.cursor += skipped
+                first = self.cursor
+                continue
+            count += 1
+            self.cursor += 1
+        return ReadResult(count, lost, first)
+
+    def latest(self, out: NDArray[np.void]) -> int | None:
+        """Copy the newest whole record into ``out`` (one record); returns its sequence
+        number, or None if nothing has been written. Moves the cursor past it."""
+        ring = self._ring
+        for _ in range(TORN_RETRIES):
+            written = ring.written
+            if written == 0:
+                return None
+            n = written - 1
+            if self._copy(n, out) is True:
+                self.cursor = max(self.cursor, n + 1)
+                return n
+        return None

@@ -1,0 +1,160 @@
+"""The shared-memory record ring: order, loss when lapped, the newest record, refusing a
+ring of another layout, and whole records across processes while the writer runs."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Iterator
+from multiprocessing.shared_memory import SharedMemory
+
+import numpy as np
+import pytest
+
+from controller.ipc.ring import RecordRing, RingError
+from tether.bench.ipc import run_ipc_bench
+
+RECORD = np.dtype([("n", "<u8"), ("q", "<f8", (7,)), ("check", "<u8")])
+#: Records the writer process sends in the cross-process test.
+CROSS_PROCESS_RECORDS = 200_000
+
+
+def _record(n: int) -> np.ndarray:
+    rec = np.zeros((), RECORD)
+    rec["n"] = n
+    rec["q"] = float(n)
+    rec["check"] = n ^ 0x5A5A5A5A
+    return rec
+
+
+@pytest.fixture
+def ring() -> Iterator[RecordRing]:
+    made = RecordRing.create(RECORD, 8)
+    yield made
+    made.close()
+    made.unlink()
+
+
+def test_a_reader_gets_every_record_in_order_and_counts_what_it_lost(ring: RecordRing) -> None:
+    reader = ring.reader()
+    out = np.zeros(16, RECORD)
+    for n in range(5):
+        ring.write(_record(n))
+    got = reader.read(out)
+    assert (got.count, got.lost, got.first) == (5, 0, 0)
+    assert out["n"][:5].tolist() == [0, 1, 2, 3, 4]
+    assert reader.read(out).count == 0  # nothing new
+    for n in range(5, 25):  # 20 more into a ring of 8: 12 are overwritten unread
+        ring.write(_record(n))
+    got = reader.read(out)
+    assert (got.count, got.lost, got.first) == (8, 12, 17)
+    assert out["n"][:8].tolist() == list(range(17, 25))
+
+
+def test_a_reader_takes_at_most_what_its_buffer_holds_and_the_rest_next_time(
+    ring: RecordRing,
+) -> None:
+    reader = ring.reader()
+    for n in range(6):
+        ring.write(_record(n))
+    out = np.zeros(4, RECORD)
+    assert reader.read(out).count == 4
+    got = reader.read(out)
+    assert (got.count, got.first) == (2, 4)
+    assert out["n"][:2].tolist() == [4, 5]
+
+
+def test_latest_is_the_newest_whole_record(ring: RecordRing) -> None:
+    reader = ring.reader()
+    one = np.zeros((), RECORD)
+    assert reader.latest(one) is None
+    for n in range(11):
+        ring.write(_record(n))
+    assert reader.latest(one) == 10
+    assert int(one["n"]) == 10 and float(one["q"][3]) == 10.0
+
+
+def test_a_reader_from_start_gets_what_the_ring_still_holds(ring: RecordRing) -> None:
+    for n in range(11):
+        ring.write(_record(n))
+    out = np.zeros(16, RECORD)
+    got = ring.reader(from_start=True).read(out)
+    assert (got.count, got.lost, got.first) == (8, 0, 3)
+
+
+def test_attaching_checks_the_layout_and_names_what_is_wrong(ring: RecordRing) -> None:
+    other = np.dtype([("n", "<u8"), ("q", "<f4", (7,)), ("check", "<u8")])
+    with pytest.raises(RingError, match="another layout"):
+        RecordRing.attach(ring.name, other)
+    with pytest.raises(RingError, match="no such shared-memory ring"):
+        RecordRing.attach("tether-no-such-ring", RECORD)
+    block = SharedMemory(create=True, size=4096)
+    try:
+        assert block.buf is not None
+        block.buf[:8] = b"notaring"
+        with pytest.raises(RingError, match="not a record ring"):
+            RecordRing.attach(block.name, RECORD)
+    finally:
+        block.close()
+        block.unlink()
+    attached = RecordRing.attach(ring.name, RECORD)
+    ring.write(_record(7))
+    assert attached.written == 1 and attached.capacity == 8
+    attached.close()
+
+
+def test_a_ring_refuses_what_cannot_be_shared() -> None:
+    with pytest.raises(RingError, match="capacity"):
+        RecordRing.create(RECORD, 1)
+    with pytest.raises(RingError, match="object fields"):
+        RecordRing.create(np.dtype([("x", object)]), 8)
+
+
+def _write_records(name: str, count: int) -> None:
+    ring = RecordRing.attach(name, RECORD)
+    for n in range(count):
+        ring.write(_record(n))
+    ring.close()
+
+
+def test_across_processes_every_record_read_is_whole_and_in_order() -> None:
+    """A writer in another process fills a small ring as fast as it can while this one
+    reads: the reader is lapped again and again, yet never holds a torn record, and what
+    it read plus what it lost is everything that was written."""
+    ring = RecordRing.create(RECORD, 64)
+    try:
+        reader = ring.reader(from_start=True)
+        writer = mp.get_context("spawn").Process(
+            target=_write_records, args=(ring.name, CROSS_PROCESS_RECORDS)
+        )
+        writer.start()
+        out = np.zeros(16, RECORD)
+        read = lost = 0
+        last = -1
+        while writer.is_alive() or reader.cursor < ring.written:
+            got = reader.read(out)
+            lost += got.lost
+            records = out[: got.count]
+            assert (records["check"] == records["n"] ^ 0x5A5A5A5A).all()
+            assert (records["q"] == records["n"][:, None].astype(np.float64)).all()
+            if got.count:  # out[k] is record first + k
+                assert (records["n"] == got.first + np.arange(got.count)).all()
+                assert got.first > last
+                last = int(records["n"][-1])
+            read += got.count
+        writer.join(30)
+        assert writer.exitcode == 0
+        assert read + lost == CROSS_PROCESS_RECORDS
+        assert read > 0 and last == CROSS_PROCESS_RECORDS - 1
+        del records, out
+    finally:
+        ring.close()
+        ring.unlink()
+
+
+def test_the_ipc_bench_passes_every_record_through_both_channels() -> None:
+    result = run_ipc_bench(0.3)
+    ring, pipe = result["ring"], result["pickle_pipe"]
+    assert isinstance(ring, dict) and isinstance(pipe, dict)
+    assert ring["received"] + ring["lost"] == 300 and ring["missing"] == ring["lost"]
+    assert pipe["received"] == 300
+    assert ring["latency_us"]["p50"] > 0 and pipe["write_us"]["p50"] > 0
