@@ -171,9 +171,8 @@ class Daemon:
     def _wire(self) -> None:
         cfg, keys, devices, session = self.config, self.config.keys, self.devices, self.session
         self.recordings = Recordings()
-        self._closers.append(self.recordings.close_all)
-        self.recordings.start_writer()  # now, not in the first recording's first second
         self.recording_folder = RecordingFolder(cfg.record_dir)
+        self._closers.append(self.recordings.close_all)
         events_topic = self._topic("events")
         self.events = EventPublisher(events_topic.put, self.device_now_s)
         self.frames = self._frames()

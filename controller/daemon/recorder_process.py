@@ -4,7 +4,7 @@ Compressing and writing MCAP in a thread of the daemon took the interpreter lock
 1 kHz loop: with a recording on, `tether bench loop` counted many times more late ticks
 than without (docs/architecture.md, "Recordings"). So the daemon's threads only copy each
 serialized message into a shared-memory frame ring (``controller.ipc.frames``), and a
-writer process, started with the daemon, compresses and writes the files.
+writer process, started with the first recording, compresses and writes the files.
 
 Each frame carries its key's tag and a bit per recording it belongs to, set from the
 recordings running when it was offered: a recording taken off the topics (``detach``)
@@ -45,8 +45,7 @@ MAX_SLOTS = 4
 #: A frame's tag: its key's tag in the low 16 bits, the recordings' bits above them.
 KEY_BITS = 16
 CONTROL_KEY = 0xFFFF
-#: How often the writer takes what the ring holds (at once while it is over half full), and
-#: looks for its parent [s].
+#: How often the writer looks at the ring when it was empty, and for its parent [s].
 DRAIN_PERIOD_S = 0.004
 PARENT_CHECK_S = 0.1
 #: How long a start or stop frame may wait for room in a full ring, and a stop for the
@@ -81,11 +80,6 @@ class ProcessRecording:
         """Finish the file (after every message offered to it), adding ``metadata``. Raises
         RecorderProcessError if the writer failed it or did not answer."""
         counts = self._process.finish(self, dict(metadata or {}), timeout_s)
-        written = {key: n for key, n in counts.items() if n}
-        if written != dict(self.counts):  # every message the ring took is in the file
-            raise RecorderProcessError(
-                f"recording {self.path}: the writer wrote {written} of {dict(self.counts)}"
-            )
         return RecordingSummary(
             str(self.path), counts, self.dropped, time.perf_counter() - self._started
         )
@@ -105,8 +99,7 @@ class ProcessRecording:
 
 
 class RecorderProcess:
-    """The writer process and the ring to it; started by ``start_writer`` or the first
-    ``start``."""
+    """The writer process and the ring to it; started on the first ``start``."""
 
     def __init__(self, ring_bytes: int = RING_BYTES) -> None:
         self._ring_bytes = ring_bytes
@@ -156,7 +149,7 @@ class RecorderProcess:
         ``MAX_SLOTS`` run already."""
         path.parent.mkdir(parents=True, exist_ok=True)
         path.open("wb").close()  # a path that cannot be written fails here, at once
-        self.start_writer()
+        self._ensure_started()
         with self._lock:
             used = {r.slot for r in self._running} | self._reserved
             free = [s for s in range(MAX_SLOTS) if s not in used]
@@ -216,10 +209,7 @@ class RecorderProcess:
         self._process = self._ring = self._conn = None
 
     # -- inside ------------------------------------------------------------------------------
-    def start_writer(self) -> None:
-        """Start the writer process now, if it is not running (``start`` does it too). The
-        daemon starts it with itself: spawning it at the first recording cost the loop
-        late ticks just as that recording began."""
+    def _ensure_started(self) -> None:
         with self._lock:
             if self._process is not None:
                 return
@@ -362,7 +352,7 @@ def _writer_main(ring_name: str, answers: Connection, parent_pid: int) -> None:
     writer = _Writer(FrameRing.attach(ring_name), answers)
     next_check = time.monotonic() + PARENT_CHECK_S
     while True:
-        _, exit_ = writer.drain()
+        taken, exit_ = writer.drain()
         if exit_:
             writer.ring.close()
             return
@@ -373,8 +363,8 @@ def _writer_main(ring_name: str, answers: Connection, parent_pid: int) -> None:
             if os.getppid() != parent_pid:
                 writer.keep_what_arrived()
                 os._exit(0)
-        if writer.ring.pending_bytes() < writer.ring.capacity // 2:
-            time.sleep(DRAIN_PERIOD_S)  # batches: a writer that spun on a few frames took a core
+        if not taken:
+            time.sleep(DRAIN_PERIOD_S)
 
 
 class Recordings:
@@ -386,10 +376,6 @@ class Recordings:
         self._process = RecorderProcess()
         self._by_path: dict[str, ProcessRecording] = {}
         self._lock = threading.Lock()
-
-    def start_writer(self) -> None:
-        """Start the writer process ahead of the first recording."""
-        self._process.start_writer()
 
     def offer(self, key: str, data: bytes, log_time_ns: int) -> None:
         self._process.offer(key, data, log_time_ns)

@@ -20,12 +20,11 @@ STOPPED_S = 3.0
 
 
 def _render_worker(daemon_pid: int) -> int:
-    """The PID of the daemon's render process: the spawned child that has MuJoCo loaded
-    (the recordings' writer, the other one, does not)."""
+    """The PID of the daemon's render process (multiprocessing's spawned child)."""
     for task in Path(f"/proc/{daemon_pid}/task").iterdir():
         for child in (task / "children").read_text().split():
             cmdline = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ")
-            if b"spawn_main" in cmdline and b"mujoco" in Path(f"/proc/{child}/maps").read_bytes():
+            if b"spawn_main" in cmdline:
                 return int(child)
     pytest.fail(f"the daemon (pid {daemon_pid}) has no render process")
 
