@@ -8,9 +8,7 @@ Modules, one job each:
 - ``timing``: the loop's own timing statistics;
 - ``safety``, ``watchdog``, ``modes``, ``skills/``: what the tick computes;
 - ``commands``, ``requests``: checking what clients send;
-- ``publishers``, ``camera``, ``gripper``, ``events``: what leaves the loop;
-- ``recorder_process``: the recordings, written by a process of their own (``recorder``:
-  the thread-fed recorder that ``tether record`` uses);
+- ``publishers``, ``camera``, ``gripper``, ``recorder``, ``events``: what leaves the loop;
 - ``services``: the ``srv/*`` queryables;
 - ``daemon``: wiring, start-up and shutdown.
 """

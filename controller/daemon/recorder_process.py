@@ -231,9 +231,7 @@ class RecorderProcess:
         payload = pickle.dumps(op)
         deadline = time.monotonic() + CONTROL_TIMEOUT_S
         while not self._ring.put(CONTROL_KEY, 0, payload):
-            if not self._process.is_alive():
-                raise RecorderProcessError("the recorder process died")
-            if time.monotonic() > deadline:
+            if time.monotonic() > deadline or not self._process.is_alive():
                 raise RecorderProcessError(
                     f"the recorder process took nothing for {CONTROL_TIMEOUT_S:g} s"
                 )

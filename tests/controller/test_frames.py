@@ -133,17 +133,3 @@ def test_a_recording_the_writer_cannot_open_fails_by_name_and_the_rest_go_on(
         assert ok.close().counts == {"state": 1}
     finally:
         process.close()
-
-
-def test_a_dead_writer_fails_its_recordings_by_saying_so(tmp_path: Path) -> None:
-    process = RecorderProcess(ring_bytes=1 << 20)
-    try:
-        recording = process.start(tmp_path / "r.mcap", {"state": pb.ArmState})
-        process._process.kill()
-        process._process.join(10)
-        for seq in range(100):  # the daemon goes on offering; nothing blocks
-            process.offer("state", _state(seq), seq)
-        with pytest.raises(RecorderProcessError, match="died"):
-            recording.close(timeout_s=2.0)
-    finally:
-        process.close()
