@@ -51,7 +51,7 @@ from controller.daemon.publishers import (
     Topic,
     WrenchPublisher,
 )
-from controller.daemon.recorder_process import Recordings
+from controller.daemon.recorder import Recordings
 from controller.daemon.recording_files import RecordingFolder
 from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services

@@ -34,7 +34,7 @@ from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.lease import CommandLease, LeaseHeldError
 from controller.daemon.modes import CommandExecutor, Hold, Idle, Mode, Teach, Tick, TwistFollower
 from controller.daemon.publishers import SkillPublisher, StatePublisher, WrenchPublisher
-from controller.daemon.recorder_process import Recordings
+from controller.daemon.recorder import Recordings
 from controller.daemon.safety import CONTACT_FORCE, SafetyMonitor, Violation
 from controller.daemon.skills.base import Pose, SkillInput, SkillLimits, SkillStatus
 from controller.daemon.skills.registry import SkillPlan

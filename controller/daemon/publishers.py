@@ -24,7 +24,7 @@ from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.message import Message
 from numpy.typing import NDArray
 
-from controller.daemon.recorder_process import Recordings
+from controller.daemon.recorder import Recordings
 from controller.daemon.robot_description import (
     LEFT_FINGER,
     LINK_FRAMES,

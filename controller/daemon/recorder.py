@@ -1,15 +1,17 @@
-"""Recording to MCAP from a thread, through a bounded queue: what ``tether record`` does on
-the client side, fed by zenoh subscribers (the daemon writes its recordings in a process of
-their own, ``controller.daemon.recorder_process``).
+"""Recording to MCAP off the loop thread, through a bounded queue.
 
-Each serialized message is handed to ``QueuedRecorder.offer`` (a check and a locked append);
-the recorder's thread writes the queue to its file with ``McapRecorder.write_serialized``.
-The queue is bounded in messages and in bytes: when the writer falls behind (a slow disk,
-camera frames), new messages are dropped and counted, never buffered without bound.
+Publishers hand each serialized message to ``Recordings.offer`` (a check and, while a recording
+runs, a locked append); a thread per recording writes the queue to its file with
+``McapRecorder.write_serialized``. The queue is bounded in messages and in bytes: when the
+writer falls behind (a slow disk, camera frames), new messages are dropped and counted, never
+buffered without bound, and the loop never waits for the disk.
 
 The writer thread also ends the file's chunk and flushes it every
-``controller.recording.FLUSH_PERIOD_S``, messages or not, so a recorder killed mid-recording
-leaves a file that ``tether record recover`` makes whole, short of its last half second.
+``controller.recording.FLUSH_PERIOD_S``, messages or not, so a daemon killed mid-recording
+leaves a file that ``tether record recover`` makes whole, short of its last half second. The
+compression and the write happen on that thread, never on the loop's.
+
+``tether record`` uses the same class on the client side, fed by zenoh subscribers.
 """
 
 from __future__ import annotations
@@ -160,3 +162,89 @@ class QueuedRecorder:
             "counts": dict(self._recorder.counts),
             "running_s": round(time.perf_counter() - self._started, 3),
         }
+
+
+class Recordings:
+    """The daemon's active recordings. ``offer`` costs one attribute read while none runs."""
+
+    def __init__(self) -> None:
+        self._active: tuple[QueuedRecorder, ...] = ()
+        self._by_path: dict[str, QueuedRecorder] = {}
+        self._lock = threading.Lock()
+
+    def offer(self, key: str, data: bytes, log_time_ns: int) -> None:
+        for recorder in self._active:
+            recorder.offer(key, data, log_time_ns)
+
+    @property
+    def active(self) -> bool:
+        return bool(self._active)
+
+    def start(
+        self,
+        path: Path,
+        channels: Mapping[str, type[Message]],
+        metadata: Mapping[str, Mapping[str, str]] | None = None,
+    ) -> QueuedRecorder:
+        with self._lock:
+            key = str(path)
+            if key in self._by_path:
+                raise ValueError(f"path: already recording to {path}")
+            if len(self._by_path) >= MAX_RECORDINGS:
+                raise ValueError(
+                    f"path: {MAX_RECORDINGS} recordings are running, the most at once; "
+                    "stop one first"
+                )
+            recorder = QueuedRecorder(path, channels, metadata)
+            self._by_path[key] = recorder
+            self._active = tuple(self._by_path.values())
+            return recorder
+
+    def detach(self, path: str | None = None) -> QueuedRecorder:
+        """Take the recording at ``path`` (or the only one running) off the topics, at once;
+        the caller finishes it with ``close``."""
+        with self._lock:
+            recorder = self._by_path.pop(self._running(path))
+            self._active = tuple(self._by_path.values())
+        return recorder
+
+    def check_running(self, path: str | None = None) -> None:
+        """Raise the ValueError ``detach`` would, without taking anything off: a stop that
+        waits for its time learns at once that there is nothing to stop."""
+        with self._lock:
+            self._running(path)
+
+    def _running(self, path: str | None) -> str:
+        """The path of the recording at ``path`` (or of the only one running); ValueError
+        if there is none. Under the lock."""
+        if path is None:
+            if len(self._by_path) != 1:
+                raise ValueError(
+                    f"path: {len(self._by_path)} recordings running; name the one to stop"
+                )
+            return next(iter(self._by_path))
+        if path not in self._by_path:
+            running = ", ".join(self._by_path) or "none"
+            raise ValueError(f"path: not recording to {path} (running: {running})")
+        return path
+
+    def stop(
+        self, path: str | None = None, metadata: Mapping[str, Mapping[str, str]] | None = None
+    ) -> RecordingSummary:
+        """Stop the recording at ``path`` (or the only one running), adding ``metadata``."""
+        return self.detach(path).close(metadata=metadata)
+
+    def is_recording(self, path: str) -> bool:
+        return path in self._by_path
+
+    def status(self) -> list[dict[str, object]]:
+        return [r.status() for r in self._active]
+
+    def close_all(self) -> list[RecordingSummary]:
+        summaries = []
+        for path in list(self._by_path):
+            try:
+                summaries.append(self.stop(path))
+            except (OSError, ValueError):
+                continue
+        return summaries

@@ -20,8 +20,7 @@ from controller.daemon.dispatch import Handler
 from controller.daemon.events import Kind
 from controller.daemon.loop import ControlLoop
 from controller.daemon.publishers import device_ns
-from controller.daemon.recorder import RecordingSummary
-from controller.daemon.recorder_process import ProcessRecording
+from controller.daemon.recorder import QueuedRecorder, RecordingSummary
 from controller.daemon.recording_files import MAX_PIECE_BYTES
 from controller.daemon.requests import RequestError, given, integer, text
 from controller.protocol import tether_pb2 as pb
@@ -103,7 +102,7 @@ class RecordingServices:
 
     def start(self, path: Path, channels: Channels, records: Records) -> pb.RecordStartReply:
         try:
-            recorder: ProcessRecording = self.daemon.recordings.start(path, channels, records)
+            recorder: QueuedRecorder = self.daemon.recordings.start(path, channels, records)
         except OSError as exc:
             raise RequestError("name", f"cannot write {path}: {exc.strerror or exc}") from None
         except ValueError as exc:
@@ -159,11 +158,11 @@ class RecordingServices:
         )
         return reply
 
-    def _detach_at(self, path: str | None, time_s: float) -> ProcessRecording:
+    def _detach_at(self, path: str | None, time_s: float) -> QueuedRecorder:
         """The recording at ``path``, taken off the topics on the first tick at or after
         device time ``time_s``. If that tick does not come within RECORD_STOP_TIMEOUT_S (the
         arm on its brakes, say), the stop is withdrawn and the recording goes on."""
-        taken: Future[ProcessRecording] = Future()
+        taken: Future[QueuedRecorder] = Future()
 
         def detach(loop: ControlLoop) -> None:
             if not taken.set_running_or_notify_cancel():

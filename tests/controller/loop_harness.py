@@ -14,7 +14,7 @@ from controller.daemon.events import EventPublisher
 from controller.daemon.loop import ControlLoop
 from controller.daemon.modes import Mode
 from controller.daemon.publishers import StatePublisher, WrenchPublisher
-from controller.daemon.recorder_process import Recordings
+from controller.daemon.recorder import Recordings
 from controller.daemon.safety import SafetyConfig, SafetyMonitor
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of

@@ -18,8 +18,7 @@ from mcap.records import Message, Metadata
 from mcap.stream_reader import StreamReader
 
 from controller.daemon import recorder as recorder_module
-from controller.daemon.recorder import QueuedRecorder
-from controller.daemon.recorder_process import Recordings
+from controller.daemon.recorder import QueuedRecorder, Recordings
 from controller.protocol import tether_pb2 as pb
 from controller.recording import McapRecorder, read_messages
 
