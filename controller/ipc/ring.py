@@ -55,6 +55,11 @@ class ReadResult:
     first: int
 
 
+def _slot_dtype(dtype: np.dtype) -> np.dtype:
+    """A slot: the sequence word, then the record."""
+    return np.dtype([("seq", "<u8"), ("record", np.dtype(dtype))], align=True)
+
+
 class RecordRing:
     """A ring of ``capacity`` records of ``dtype`` in a named shared-memory block.
 
@@ -62,14 +67,13 @@ class RecordRing:
     ``attach`` opens one by name in another process, checking that the layout matches.
     """
 
-    def __init__(self, shm: SharedMemory, dtype: np.dtype, owner: bool) -> None:
+    def __init__(self, shm: SharedMemory, dtype: np.dtype) -> None:
         self._shm = shm
         self.dtype = np.dtype(dtype)
-        self._owner = owner
         self._header = np.ndarray((1,), HEADER, buffer=shm.buf)
         capacity = int(self._header["capacity"][0])
-        slot = np.dtype([("seq", "<u8"), ("record", self.dtype)], align=True)
-        self._slots = np.ndarray((capacity,), slot, buffer=shm.buf, offset=HEADER.itemsize)
+        slots = _slot_dtype(self.dtype)
+        self._slots = np.ndarray((capacity,), slots, buffer=shm.buf, offset=HEADER.itemsize)
         self._seq = self._slots["seq"]
         self._records = self._slots["record"]
         self._written = self._header["written"]
@@ -78,8 +82,7 @@ class RecordRing:
 
     @staticmethod
     def size_bytes(dtype: np.dtype, capacity: int) -> int:
-        slot = np.dtype([("seq", "<u8"), ("record", np.dtype(dtype))], align=True)
-        return HEADER.itemsize + capacity * slot.itemsize
+        return HEADER.itemsize + capacity * _slot_dtype(dtype).itemsize
 
     @classmethod
     def create(cls, dtype: np.dtype, capacity: int, name: str | None = None) -> RecordRing:
@@ -94,7 +97,7 @@ class RecordRing:
         header = np.ndarray((1,), HEADER, buffer=shm.buf)
         header[0] = (MAGIC, layout_id(dtype), capacity, 0)
         del header  # a view left alive would keep the block from closing
-        ring = cls(shm, dtype, owner=True)
+        ring = cls(shm, dtype)
         ring._seq[:] = 0
         return ring
 
@@ -125,7 +128,7 @@ class RecordRing:
         except RingError:
             shm.close()
             raise
-        return cls(shm, dtype, owner=False)
+        return cls(shm, dtype)
 
     @property
     def name(self) -> str:

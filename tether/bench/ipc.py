@@ -3,7 +3,7 @@ at 1 kHz, through the shared-memory ring (``controller.ipc.ring``) and, in the s
 through a ``multiprocessing`` pipe that pickles each record (the obvious alternative).
 
 A writer process paces itself at 1 kHz and sends a record the size of the arm's state
-(time, q, dq, τ, τ_d, τ_ext, the pose, the wrench: 59 float64) stamped with
+(time, q, dq, τ, τ_d, τ_ext, the pose, the wrench: 58 float64) stamped with
 ``time.perf_counter_ns`` (CLOCK_MONOTONIC, one clock for every process of the host); the
 reader, this process, takes each as soon as it can and notes how long after its stamp.
 Reported per channel: the writer's cost per record (what the loop would pay), the one-way
@@ -22,7 +22,7 @@ import numpy as np
 
 from controller.ipc.ring import RecordRing
 
-#: A state-sized record: stamp [ns], sequence, then the arm's 58 numbers and a spare.
+#: A state-sized record: stamp [ns], sequence, then the arm's 58 numbers (480 bytes).
 RECORD = np.dtype(
     [
         ("stamp_ns", "<i8"),
