@@ -2,7 +2,7 @@
 # Set-up command 2: install what the tests need, then lint, type-check and run the tests.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-TETHER_EXTRAS="${TETHER_EXTRAS:-dev,real,cluster,view}" bash scripts/install.sh
+TETHER_EXTRAS="${TETHER_EXTRAS:-dev,real,cluster,view,vision}" bash scripts/install.sh
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 .venv/bin/ruff check .
 .venv/bin/mypy

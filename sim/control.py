@@ -10,6 +10,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
+from sim.appearance.look import AppearanceOptions, Look
+
+#: Where ``reset_simulation`` may put the hand.
+START_POSES = ("grasp", "free")
+
 
 class SimulationControl(ABC):
     """Reset, reload and inspect a simulation."""
@@ -19,9 +24,17 @@ class SimulationControl(ABC):
     def scene_name(self) -> str:
         """The loaded scene: a name, or the path of a mechanism spec file."""
 
+    @property
     @abstractmethod
-    def reset_simulation(self, seed: int | None = None) -> None:
-        """Put the scene back in its initial state; ``seed`` reseeds every noise source."""
+    def has_mechanism(self) -> bool:
+        """Whether the scene holds a mechanism (which demonstrations and free starts need)."""
+
+    @abstractmethod
+    def reset_simulation(self, seed: int | None = None, start: str = "grasp") -> None:
+        """Put the scene back in its initial state; ``seed`` reseeds every noise source.
+        ``start``: ``grasp`` (the hand closed on the mechanism's grasp) or ``free`` (the
+        hand open, 20-40 cm back along the grasp's approach: ``sim.free_start``). Raises
+        ValueError naming a bad start, or a free start in a scene without a mechanism."""
 
     @abstractmethod
     def load_scene(self, scene: str, seed: int | None = None) -> None:
@@ -33,13 +46,25 @@ class SimulationControl(ABC):
 
     @abstractmethod
     def start_demonstrator(
-        self, style: str, seed: int | None, arm_damping_nm_s_per_rad: Sequence[float]
+        self,
+        style: str,
+        seed: int | None,
+        arm_damping_nm_s_per_rad: Sequence[float],
+        task: str = "open",
     ) -> None:
-        """Let the simulated person (``expert`` or ``forceful``) take the wrist handle and
-        open the mechanism while the arm is in teach mode. ``arm_damping_nm_s_per_rad`` (7,)
-        is the teach mode's joint damping, which a person feels and carries. Raises
-        ValueError naming a bad style or a scene without a mechanism."""
+        """Let the simulated person (``expert`` or ``forceful``) take the wrist handle while
+        the arm is in teach mode, and open the mechanism (``task`` ``open``, from the
+        grasp: ``sim.teacher``) or guide the open hand to its grasp (``grasp``, from a free
+        start: ``sim.grasp_teacher``). ``arm_damping_nm_s_per_rad`` (7,) is the teach
+        mode's joint damping, which a person feels and carries. Raises ValueError naming a
+        bad style or task, or a scene without a mechanism."""
 
     @abstractmethod
     def demonstrator_status(self) -> dict[str, object]:
         """``active``, ``done``, ``opened`` and the demonstrator's ``events`` so far."""
+
+    @abstractmethod
+    def apply_appearance(self, options: AppearanceOptions) -> Look | None:
+        """Rebuild the scene wearing the look ``options`` ask for (sim.appearance), or its
+        own look, keeping the physics state; returns the look applied (None: its own). Nobody
+        may control the arm meanwhile."""

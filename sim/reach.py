@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.panda.limits import PANDA_LIMITS
-from drivers.spatial import rotation_error
+from drivers.spatial import rotation_error, so3_exp, so3_log
 from sim.rig.names import RigNames
 
 #: Keep this far inside the joint limits [rad], so a trial does not start at a reflex.
@@ -74,3 +74,24 @@ def limit_margin(q: NDArray[np.float64]) -> float:
     that joint's range."""
     lo, hi = PANDA_LIMITS.q_min_rad, PANDA_LIMITS.q_max_rad
     return float(np.min(np.minimum(q - lo, hi - q) / (hi - lo)))
+
+
+def solve_ik_along(
+    model: mujoco.MjModel,
+    q_from: NDArray[np.float64],
+    pose_from: NDArray[np.float64],
+    pose_to: NDArray[np.float64],
+    steps: int = 10,
+) -> NDArray[np.float64]:
+    """Joint positions (7,) [rad] at ``pose_to`` (4, 4), reached from ``q_from`` (at
+    ``pose_from``) in ``steps`` small moves, each solved from the last: the arm's own way
+    there, on the elbow and wrist branch it starts on (one solve seeded at ``q_from`` may
+    land on another). Raises ValueError if a step is out of reach."""
+    turn = so3_log(pose_to[:3, :3] @ pose_from[:3, :3].T)
+    q = np.asarray(q_from, dtype=np.float64)
+    for u in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        step = np.eye(4)
+        step[:3, 3] = pose_from[:3, 3] + u * (pose_to[:3, 3] - pose_from[:3, 3])
+        step[:3, :3] = so3_exp(u * turn) @ pose_from[:3, :3]
+        q = solve_ik(model, step, q)
+    return q

@@ -46,11 +46,17 @@ _RENDER, _STOP = b"r", b"s"
 
 @dataclass(frozen=True)
 class RenderConfig:
+    """``color_noise_std`` [intensity levels] and ``depth_noise_scale`` (a factor on the
+    D435 model's sigma) are the camera's noise; a randomized look draws them
+    (sim.appearance)."""
+
     camera: str
     width: int
     height: int
     depth_scale_m: float = 0.001
     seed: int = 0
+    color_noise_std: float = COLOR_NOISE_STD
+    depth_noise_scale: float = 1.0
 
 
 def depth_noise_std_m(depth_m: NDArray[np.float32], width: int) -> NDArray[np.float32]:
@@ -88,10 +94,10 @@ class FrameRenderer:
         color = self._color.render().astype(np.float32)
         self._depth.update_scene(d, camera=cfg.camera)
         depth = self._depth.render()
-        color += self._rng.normal(0.0, COLOR_NOISE_STD, color.shape).astype(np.float32)
-        depth = depth + self._rng.standard_normal(depth.shape).astype(
-            np.float32
-        ) * depth_noise_std_m(depth, cfg.width)
+        color += self._rng.normal(0.0, cfg.color_noise_std, color.shape).astype(np.float32)
+        depth = depth + self._rng.standard_normal(depth.shape).astype(np.float32) * (
+            cfg.depth_noise_scale * depth_noise_std_m(depth, cfg.width)
+        )
         counts = np.rint(depth / cfg.depth_scale_m)
         counts[(depth < D435_MIN_Z_M) | (depth > D435_MAX_Z_M)] = 0
         return (

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -21,6 +22,9 @@ from sim.mechanisms import Mechanism, MechanismSpec, MechanismState, load_spec, 
 from sim.mechanisms.grasp import GraspSetup, add_grasp_weld, place_grasp_site
 from sim.reach import limit_margin, solve_ik
 from sim.rig import RigConfig, build_rig_spec
+
+if TYPE_CHECKING:
+    from sim.appearance.look import Look
 
 #: The Panda's "ready" pose [rad]: elbow up, hand pointing down in front of the robot.
 READY_Q = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -39,6 +43,8 @@ class Scene:
     """A scene before compilation: its spec, where the arm starts, and its mechanism hooks.
 
     ``mechanism`` and ``mechanism_spec`` are for experiments, oracles and the teacher.
+    ``look`` is the randomized look it wears (``sim.appearance``) and ``own_spec`` the spec
+    of its own look, to go back to; both None while it wears its own.
     """
 
     name: str
@@ -49,6 +55,8 @@ class Scene:
     ground_truth: GroundTruthFn | None = None
     mechanism: Mechanism | None = None
     mechanism_spec: MechanismSpec | None = None
+    look: Look | None = None
+    own_spec: mujoco.MjSpec | None = None
 
 
 def scene_names() -> list[str]:

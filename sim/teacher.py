@@ -411,17 +411,15 @@ class Teacher:
         return target, _twist(previous, target, self.world.dt)
 
     def _carry_drag(self, intent_twist: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Wrench (6,) at link 7's centre of mass whose joint torques cancel the arm's joint
-        damping at the joint velocities of the intended end-effector twist (6,)."""
-        if not intent_twist.any():
-            return np.zeros(6)
-        m, d, dofs = self.world.model, self.world.data, self._arm_dofs
-        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self._ee)
-        dq = np.linalg.lstsq(self._jac[:, dofs], intent_twist, rcond=None)[0]  # (7,)
-        mujoco.mj_jacBodyCom(m, d, self._jac[:3], self._jac[3:], self._link7)
-        wrench = np.linalg.lstsq(self._jac[:, dofs].T, self._arm_drag * dq, rcond=None)[0]
-        out: NDArray[np.float64] = wrench
-        return out
+        return carry_drag(
+            self.world,
+            self._jac,
+            self._ee,
+            self._link7,
+            self._arm_dofs,
+            self._arm_drag,
+            intent_twist,
+        )
 
     def _advance(self, leg: _Leg, now: float) -> None:
         """Move along the stretch at a wobbling pace, holding still while hesitating."""
@@ -491,6 +489,28 @@ class Teacher:
             self.world.data.xfrc_applied[self._link7] = 0.0
         verdict = "opened it" if self.succeeded else "gave up"
         self._event(now, "done", f"teacher ({self.style}): {verdict}")
+
+
+def carry_drag(
+    world: SimWorld,
+    jac: NDArray[np.float64],
+    ee_site: int,
+    link7: int,
+    arm_dofs: NDArray[np.int64],
+    drag_nm_s_per_rad: NDArray[np.float64],
+    intent_twist: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Wrench (6,) at link 7's centre of mass whose joint torques cancel the arm's joint
+    damping (``drag_nm_s_per_rad``, (7,)) at the joint velocities of the intended
+    end-effector twist (6,). ``jac`` (6, nv) is scratch space."""
+    if not intent_twist.any():
+        return np.zeros(6)
+    m, d = world.model, world.data
+    mujoco.mj_jacSite(m, d, jac[:3], jac[3:], ee_site)
+    dq = np.linalg.lstsq(jac[:, arm_dofs], intent_twist, rcond=None)[0]  # (7,)
+    mujoco.mj_jacBodyCom(m, d, jac[:3], jac[3:], link7)
+    wrench = np.linalg.lstsq(jac[:, arm_dofs].T, drag_nm_s_per_rad * dq, rcond=None)[0]
+    return np.asarray(wrench, dtype=np.float64)
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:

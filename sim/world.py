@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from sim.rig.names import RigNames
 from sim.scenes import Scene, load_scene
+from sim.state_copy import carry_state
 
 StepHook = Callable[[], None]
 #: Called under the world lock after a reset; ``True`` when the model itself was rebuilt.
@@ -104,23 +105,34 @@ class SimWorld:
     def _reset_physics(self, q: NDArray[np.float64] | None = None) -> None:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self.arm_qpos] = self.scene.initial_q if q is None else q
+        self.data.ctrl[:] = 0.0  # before prepare, which may set the gripper's servo
         if self.scene.prepare is not None:
             self.scene.prepare(self.model, self.data)
-        self.data.ctrl[:] = 0.0
         self.set_brakes(True)
         mujoco.mj_forward(self.model, self.data)
         self._sync_wall_clock()
 
-    def load_scene(self, scene: str | Path | Scene, seed: int | None = None) -> None:
+    def load_scene(
+        self, scene: str | Path | Scene, seed: int | None = None, keep_state: bool = False
+    ) -> None:
         """Replace the scene. Attached devices rebind in their reset listeners. Nobody may
-        hold the clock meanwhile. A bad scene raises ValueError and leaves the old one."""
+        hold the clock meanwhile. A bad scene raises ValueError and leaves the old one.
+
+        With ``keep_state`` (another build of the same scene: a new look, sim.appearance) the
+        state carries over by element name (``sim.state_copy``) instead of starting afresh:
+        the arm, the fingers, the mechanism and the grasp weld stay as they were."""
         if self._clock_owner is not None:
             raise RuntimeError("stop control before loading another scene")
         loaded = scene if isinstance(scene, Scene) else load_scene(scene)
         self._stop_idle_clock()
         try:
             with self.lock:
+                old = (self.model, self.data)
                 self._compile(loaded, seed)
+                if keep_state:
+                    carry_state(*old, self.model, self.data)
+                    mujoco.mj_forward(self.model, self.data)
+                    self._sync_wall_clock()
                 self._notify(reloaded=True)
         finally:
             self.start()

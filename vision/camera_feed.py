@@ -49,7 +49,7 @@ class CameraFrame:
     depth_m: (H, W) float32 z-depth [m]; NaN where the camera has no data.
     camera_matrix: K (3, 3) [px] of both images (depth is aligned to colour).
     frame_id: The optical frame the images are in.
-    stamp_ns: The frame's timestamp [ns] (the daemon's wall clock at publication).
+    stamp_ns: The frame's exposure [ns] on the device clock (a state's ``time_s``).
     received_ns: This process's wall clock when its colour image arrived [ns].
     """
 

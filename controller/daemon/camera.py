@@ -2,7 +2,8 @@
 
 ``camera/<name>/color`` and ``camera/<name>/depth`` carry Foxglove ``RawImage`` (``rgb8`` and
 ``16UC1`` in millimetres, as REP 118 has it, whatever unit the camera counts in) and
-``camera/<name>/info`` a ``CameraCalibration`` with every frame. The thread waits in
+``camera/<name>/info`` a ``CameraCalibration`` with every frame, all three stamped with the
+frame's exposure on the device clock (docs/protocol.md). The thread waits in
 ``camera.read`` (which releases the interpreter lock), so it costs the loop only the
 encoding of each frame. The camera is connected in this thread too: the sim camera starts a
 render process, which takes a second or two, and the daemon is ready (and controlling the
@@ -12,7 +13,6 @@ arm) before that.
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -21,7 +21,7 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
 from numpy.typing import NDArray
 
-from controller.daemon.publishers import Output
+from controller.daemon.publishers import Output, device_ns
 from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
 from drivers.errors import DeviceTimeoutError, DriverError
 
@@ -100,8 +100,10 @@ class CameraPublisher:
 
     def _publish(self, frame: RgbdFrame) -> None:
         log_ns = round(self._clock() * 1e9)  # the loop's device clock: every topic's
+        # Stamped with the exposure on the device clock, as tf is: a client pairs the
+        # frame with the state of that instant (the camera's pose when it was taken).
         stamp = Timestamp()
-        stamp.FromNanoseconds(time.time_ns())
+        stamp.FromNanoseconds(device_ns(frame.time_s))
         i = frame.intrinsics
         color = RawImage(
             timestamp=stamp,

@@ -27,8 +27,13 @@ from drivers.arm import (
 )
 from drivers.errors import ControlError
 from drivers.panda.reflex import rate_limit_torque, reflex_errors
+from sim.appearance.draw import look_for
+from sim.appearance.dress import dress
+from sim.appearance.look import AppearanceOptions, Look
 from sim.backends._world_device import WorldAttachment
-from sim.control import SimulationControl
+from sim.control import START_POSES, SimulationControl
+from sim.free_start import free_start_q
+from sim.grasp_teacher import GraspTeacher
 from sim.rig.hand import flange_to_ee
 from sim.rig.names import RigNames
 from sim.teacher import Teacher
@@ -117,7 +122,7 @@ class SimArm(Arm, SimulationControl):
     ) -> None:
         super().__init__()
         self._attachment = WorldAttachment(world, scene, pace, seed)
-        self._teacher: Teacher | None = None
+        self._teacher: Teacher | GraspTeacher | None = None
         self._errors: tuple[str, ...] = ()
         self._tau_d = np.zeros(7)
         self._q_d = np.zeros(7)
@@ -186,19 +191,51 @@ class SimArm(Arm, SimulationControl):
     def scene_name(self) -> str:
         return self.world.scene.name
 
-    def reset_simulation(self, seed: int | None = None) -> None:
-        self.world.reset(seed=seed)
+    @property
+    def has_mechanism(self) -> bool:
+        return self.world.scene.mechanism is not None
+
+    def reset_simulation(self, seed: int | None = None, start: str = "grasp") -> None:
+        if start not in START_POSES:
+            raise ValueError(f"start: {start!r} is not {' or '.join(START_POSES)}")
+        world = self.world
+        if start == "free" and world.scene.mechanism is None:
+            raise ValueError(f"start: scene {world.scene.name!r} has no mechanism to start from")
+        world.reset(seed=seed)
+        if start == "free":
+            with world.lock:
+                grasp = np.eye(4)
+                site = world.model.site(RigNames.EE_SITE).id  # on the grasp after the reset
+                grasp[:3, :3] = world.data.site_xmat[site].reshape(3, 3)
+                grasp[:3, 3] = world.data.site_xpos[site]
+            q = free_start_q(world.model, grasp, world.rng("free_start"))
+            world.reset(q=q)
 
     def load_scene(self, scene: str, seed: int | None = None) -> None:
         self.world.load_scene(scene, seed)
 
+    def apply_appearance(self, options: AppearanceOptions) -> Look | None:
+        world = self.world
+        look = look_for(world.scene, options)
+        world.load_scene(dress(world.scene, look), world.seed, keep_state=True)
+        return look
+
     def start_demonstrator(
-        self, style: str, seed: int | None, arm_damping_nm_s_per_rad: Sequence[float]
+        self,
+        style: str,
+        seed: int | None,
+        arm_damping_nm_s_per_rad: Sequence[float],
+        task: str = "open",
     ) -> None:
         self._stop_demonstrator()
-        teacher = Teacher(
-            self.world, style, seed, np.asarray(arm_damping_nm_s_per_rad, dtype=np.float64)
-        )
+        damping = np.asarray(arm_damping_nm_s_per_rad, dtype=np.float64)
+        teacher: Teacher | GraspTeacher
+        if task == "open":
+            teacher = Teacher(self.world, style, seed, damping)
+        elif task == "grasp":
+            teacher = GraspTeacher(self.world, style, seed, damping)
+        else:
+            raise ValueError(f"task: {task!r} is not open or grasp")
         teacher.attach(DEMONSTRATOR_DELAY_S)
         self._teacher = teacher
 

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from drivers.camera import D435I_640X480, CameraIntrinsics, RgbdCamera, RgbdFrame
 from drivers.errors import DeviceConnectionError, DeviceTimeoutError
+from sim.appearance.look import CameraNoise
 from sim.backends._world_device import WorldAttachment
 from sim.render import RenderConfig, RenderWorker
 from sim.rig.hand import flange_to_hand
@@ -95,12 +96,16 @@ class SimCamera(RgbdCamera):
     def _start_worker(self) -> None:
         world = self._world
         self._hand_to_optical = world.scene.rig.camera.hand_to_optical()
+        look = world.scene.look  # a randomized look draws the camera's noise too
+        noise = look.camera if look is not None and look.camera is not None else CameraNoise()
         config = RenderConfig(
             RigNames.CAMERA,
             self._intrinsics.width,
             self._intrinsics.height,
             self._intrinsics.depth_scale_m,
             int(world.rng("camera").integers(2**31)),
+            color_noise_std=noise.color_std,
+            depth_noise_scale=noise.depth_scale,
         )
         try:
             self._worker = RenderWorker(world.model, config)

@@ -83,6 +83,15 @@ def _pad_inner_offset(model: mujoco.MjModel, finger: int) -> float:
     return float(min(offsets))
 
 
+def _open_fingers(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Both fingers at their widest, the gripper's servo holding them there."""
+    actuator = model.actuator(RigNames.GRIPPER_ACTUATOR).id
+    widest_m = float(model.actuator_ctrlrange[actuator][1])
+    for joint in RigNames.FINGER_JOINTS:
+        data.qpos[model.joint(joint).qposadr[0]] = widest_m / 2
+    data.ctrl[actuator] = widest_m
+
+
 class GraspSetup:
     """``prepare(model, data)`` for a scene: close the fingers on the knob, then weld."""
 
@@ -91,12 +100,13 @@ class GraspSetup:
 
     def prepare(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Grasp if the arm was reset to the grasp posture; a reset to any other posture
-        starts with the hand free (and the weld off)."""
+        starts with the hand free and open (and the weld off)."""
         mujoco.mj_kinematics(model, data)
         ee = data.site_xpos[model.site(RigNames.EE_SITE).id]
         site = data.site_xpos[model.site(self.mechanism.full(self.mechanism.grasp_site)).id]
         if np.linalg.norm(ee - site) > AT_GRASP_M:
             data.eq_active[model.equality(GRASP_EQUALITY).id] = False
+            _open_fingers(model, data)
             return
         fingers = [model.body(f).id for f in RigNames.FINGERS]
         width = self.mechanism.knob_width_m

@@ -36,6 +36,7 @@ from pydantic import with_config
 
 from drivers.schema import FORBID, Finite, limits
 from drivers.spec_error import SpecError
+from sim.appearance.textures import Finish, Pattern, add_material
 from sim.mechanisms.base import Appearance, Grasp, Mechanism, PathSegment, Pose
 from sim.mechanisms.contact import BIT_HAND, KNOB_CONTACT, STOP_LIMIT, add_wall_pair
 from sim.mechanisms.geometry import add_turned_box, frame_quat_wxyz
@@ -47,6 +48,44 @@ _END_WALL_M = 0.006
 #: Room the fingers need beside the knob along the bolt, and what is left free [m].
 _FINGER_ROOM_M = 0.024
 _MARGIN_M = 0.004
+#: MuJoCo's light response of a geom without a material.
+_DEFAULT_SPECULAR = _DEFAULT_SHININESS = 0.5
+
+
+@with_config(FORBID)
+@dataclass(frozen=True)
+class LatchLockAppearance(Appearance):
+    """The colours, and the backbone's finish and visual sizes: the base plate, the posts that
+    carry the housing. Nothing collides with the plate or the posts, so their sizes change
+    what the camera sees and nothing of what the lock does (the track's walls are the
+    constraint). The finish tints ``body_texture`` with ``body_rgba``."""
+
+    body_texture: Pattern = "plain"
+    body_specular: Annotated[Finite, limits(0.0, 1.0)] = _DEFAULT_SPECULAR
+    body_shininess: Annotated[Finite, limits(0.0, 1.0)] = _DEFAULT_SHININESS
+    plate_width_m: Annotated[Finite, limits(0.06, 0.2, "m", "across the bolt")] = 0.09
+    plate_thickness_m: Annotated[Finite, limits(0.003, 0.02, "m")] = 0.008
+    plate_margin_m: Annotated[Finite, limits(0.01, 0.08, "m", "past the keeper")] = 0.04
+    post_width_m: Annotated[Finite, limits(0.01, 0.04, "m", "across the bolt")] = 0.02
+
+    @property
+    def finish(self) -> Finish | None:
+        """The backbone's material, or None where it keeps MuJoCo's plain look."""
+        plain = (
+            self.body_texture == "plain"
+            and self.body_specular == _DEFAULT_SPECULAR
+            and self.body_shininess == _DEFAULT_SHININESS
+        )
+        if plain:
+            return None
+        # Shades from 0.55 to 1 of the body colour: the pattern shows, the colour still rules.
+        return Finish(
+            self.body_texture,
+            (0.55, 0.55, 0.55),
+            specular=self.body_specular,
+            shininess=self.body_shininess,
+            repeat=12.0,
+        )
 
 
 @with_config(FORBID)
@@ -90,7 +129,7 @@ class LatchLockParams:
     turn_friction_nm: Annotated[Finite, limits(0.0, 2.0, "Nm")] = 0.01
     pose: Pose = field(default_factory=Pose)
     grasp: Grasp = field(default_factory=Grasp)
-    appearance: Appearance = field(default_factory=Appearance)
+    appearance: LatchLockAppearance = field(default_factory=LatchLockAppearance)
 
     @property
     def pin_radius_m(self) -> float:
@@ -171,6 +210,12 @@ class LatchLockParams:
                 "axis_height_m",
                 f"{self.axis_height_m:g} leaves no room for the fingers under the knob",
             )
+        plate_top = self.appearance.plate_thickness_m
+        if plate_top > self.axis_height_m - self.knob_diameter_m / 2 - 0.02:
+            raise SpecError(
+                "appearance.plate_thickness_m",
+                f"{plate_top:g} leaves no room for the fingers under the knob",
+            )
 
 
 class LatchLock(Mechanism):
@@ -239,6 +284,10 @@ class LatchLock(Mechanism):
 
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
+        finish = p.appearance.finish
+        self._body_material = (
+            add_material(spec, self.full("body"), finish) if finish is not None else ""
+        )
         mount = spec.worldbody.add_body(
             name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
         )
@@ -341,6 +390,7 @@ class LatchLock(Mechanism):
             "contype": 0,
             "conaffinity": BIT_HAND,
             "rgba": p.appearance.body_rgba,
+            "material": self._body_material,
             "group": 1,
         }
         boxes = {
@@ -390,16 +440,24 @@ class LatchLock(Mechanism):
 
     def _add_visuals(self, mount: mujoco.MjsBody, housing: mujoco.MjsBody) -> None:
         """Base plate, bolt bearing and keeper: what the camera sees; nothing collides."""
-        p = self.params
-        look = {"contype": 0, "conaffinity": 0, "group": 1, "rgba": p.appearance.body_rgba}
+        p, a = self.params, self.params.appearance
+        look = {
+            "contype": 0,
+            "conaffinity": 0,
+            "group": 1,
+            "rgba": a.body_rgba,
+            "material": self._body_material,
+        }
         knob_x = self._knob_x_m()
-        length = p.travel_m + 2 * (p.pin_radius_m + _END_WALL_M) - knob_x + 0.04
-        center = (p.travel_m + p.pin_radius_m + _END_WALL_M + knob_x - 0.04) / 2
-        # Base plate under the lock (mount frame: x forward, y left).
+        margin = a.plate_margin_m
+        length = p.travel_m + 2 * (p.pin_radius_m + _END_WALL_M) - knob_x + margin
+        center = (p.travel_m + p.pin_radius_m + _END_WALL_M + knob_x - margin) / 2
+        # Base plate under the lock (mount frame: x forward, y left); its back edge stays
+        # 25 mm behind the bolt axis, and a wider plate reaches further toward the robot.
         mount.add_geom(
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.045, length / 2, 0.004],
-            pos=[-0.02, center, 0.004],
+            size=[a.plate_width_m / 2, length / 2, a.plate_thickness_m / 2],
+            pos=[0.025 - a.plate_width_m / 2, center, a.plate_thickness_m / 2],
             **look,
         )
         # Keeper the bolt's end sits in when closed, right of the knob.
@@ -412,7 +470,7 @@ class LatchLock(Mechanism):
         for x in (knob_x - 0.03, p.travel_m + p.pin_radius_m + _END_WALL_M):
             housing.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[0.006, 0.01, (p.axis_height_m - 0.008) / 2],
+                size=[0.006, a.post_width_m / 2, (p.axis_height_m - 0.008) / 2],
                 pos=[x, 0.0, -(p.axis_height_m - 0.008) / 2 - 0.004],
                 **look,
             )

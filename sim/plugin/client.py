@@ -33,9 +33,12 @@ class SimClient:
         """Whether the daemon offers the sim's services (it runs the sim backend)."""
         return "sim/ground_truth" in self.client.info().services
 
-    def reset(self, seed: int | None = None) -> spb.SceneReply:
-        """Reset the scene; ``state()`` answers from the new world from now on."""
-        reply = self.client.call("sim/reset", spb.ResetRequest(seed=seed), spb.SceneReply, 10.0)
+    def reset(self, seed: int | None = None, start: str = "grasp") -> spb.SceneReply:
+        """Reset the scene, the hand on the grasp (``start`` ``grasp``) or open and free
+        20-40 cm back from it (``free``); ``state()`` answers from the new world from now
+        on."""
+        request = spb.ResetRequest(seed=seed, start=start)
+        reply = self.client.call("sim/reset", request, spb.SceneReply, 10.0)
         self.client.skip_states_until(reply.state_seq)
         return reply
 
@@ -57,12 +60,16 @@ class SimClient:
         topics: Sequence[str] | None = None,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         overwrite: bool = False,
+        task: str = "open",
     ) -> spb.DemonstrateReply:
         """Reset the scene, switch to teach mode, start recording ``topics`` to ``name`` (in
         the daemon's recordings folder) and let the simulated person (``expert`` or
-        ``forceful``) open the mechanism. Poll ``demonstrator`` until it is done, then stop
-        the recording (and ``fetch_recording`` it)."""
+        ``forceful``) open the mechanism (``task`` ``open``) or, from a free start, bring
+        the open hand to its grasp (``grasp``: close the gripper once the demonstrator says
+        ``at_grasp``). Poll ``demonstrator`` until it is done, then stop the recording (and
+        ``fetch_recording`` it)."""
         request = spb.DemonstrateRequest(
+            task=task,
             style=style,
             name=name,
             seed=seed,
@@ -74,6 +81,28 @@ class SimClient:
             },
         )
         reply = self.client.call("sim/demonstrate", request, spb.DemonstrateReply, SCENE_TIMEOUT_S)
+        self.client.skip_states_until(reply.state_seq)
+        return reply
+
+    def appearance(
+        self,
+        seed: int | None = None,
+        randomize: bool = True,
+        distractors: int = 3,
+        parts: Sequence[str] = (),
+    ) -> spb.AppearanceReply:
+        """Give the scene a look drawn from ``seed`` (``randomize``; ``parts`` of table,
+        mechanism, background, lighting, camera, empty for all; ``distractors`` objects on
+        the table), or with ``randomize=False`` its own look back. The physics state stays
+        (the arm holds where it was) and ``state()`` answers from the new look from now on.
+        Takes about a second: the model and the camera's renderer are rebuilt."""
+        request = spb.AppearanceRequest(
+            seed=seed,
+            randomize=randomize,
+            distractors=distractors if randomize else 0,
+            parts=list(parts),
+        )
+        reply = self.client.call("sim/appearance", request, spb.AppearanceReply, SCENE_TIMEOUT_S)
         self.client.skip_states_until(reply.state_seq)
         return reply
 

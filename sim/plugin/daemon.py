@@ -1,5 +1,6 @@
 """The sim backend's daemon plug-in: one world for the sim devices, and the ``srv/sim/*``
-services (``sim/plugin/sim.proto``): reset, scene, the simulated demonstrator and ground truth.
+services (``sim/plugin/sim.proto``): reset, scene, appearance, the simulated demonstrator and
+ground truth.
 
 The daemon's core knows none of this (``controller.daemon.plugins``): it finds this plug-in by
 the backend's name in the entry-point group ``tether.daemon_plugins``. Ground truth is for
@@ -8,6 +9,7 @@ experiments judging success; a policy never reads it.
 
 from __future__ import annotations
 
+import secrets
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -18,7 +20,10 @@ from controller.daemon.plugins import DaemonPlugin, Options
 from controller.daemon.requests import RequestError, choice, given
 from controller.protocol import tether_pb2 as pb
 from drivers.arm import ControlMode
-from sim.control import SimulationControl
+from drivers.schema import validate
+from drivers.spec_error import SpecError
+from sim.appearance.look import AppearanceOptions
+from sim.control import START_POSES, SimulationControl
 from sim.plugin import sim_pb2 as spb
 from sim.plugin.services import SIM_SERVICES
 from sim.world import Pace
@@ -112,6 +117,7 @@ class SimPlugin(DaemonPlugin):
             "sim/demonstrate": (services.demonstrate, "slow"),
             "sim/demonstrator": (services.demonstrator, "quick"),
             "sim/ground_truth": (services.ground_truth, "quick"),
+            "sim/appearance": (services.appearance, "slow"),
         }
         return {
             name: Service(handler, SIM_SERVICES[name][0], lane)  # type: ignore[arg-type]
@@ -132,12 +138,19 @@ class _SimServices:
             raise RequestError("seed", f"{seed} outside [0, {MAX_SEED}]")
         return seed
 
+    def _start(self, start: str) -> str:
+        start = choice(start or "grasp", "start", START_POSES)
+        if start == "free" and not self.plugin.sim.has_mechanism:
+            raise RequestError("start", f"scene {self.plugin.sim.scene_name!r} has no mechanism")
+        return start
+
     def reset(self, request: spb.ResetRequest) -> spb.SceneReply:
         seed, sim = self._seed(request), self.plugin.sim
+        start = self._start(request.start)
 
         def reset(loop: ControlLoop) -> spb.SceneReply:
             loop.lease.command(request.client)
-            sim.reset_simulation(seed)
+            sim.reset_simulation(seed, start)
             state_seq = loop.resync("simulation reset")
             return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
 
@@ -173,7 +186,9 @@ class _SimServices:
         the recording and let the demonstrator take the handle. Everything after follows
         from the seed, so a seeded demonstration is the same every time."""
         style = choice(request.style, "style", ("expert", "forceful"))
+        task = choice(request.task or "open", "task", ("open", "grasp"))
         seed, sim = self._seed(request), self.plugin.sim
+        start = self._start("free" if task == "grasp" else "grasp")
         metadata = {k: pb.MetadataRecord(entries=v.entries) for k, v in request.metadata.items()}
         recording = self.daemon.services.recording
         path, channels, records = recording.prepare(
@@ -183,7 +198,7 @@ class _SimServices:
 
         def demonstrate(loop: ControlLoop) -> spb.DemonstrateReply:
             loop.lease.command(request.client)
-            sim.reset_simulation(seed)
+            sim.reset_simulation(seed, start)
             state_seq = loop.resync("simulation reset for a demonstration")
             loop.request_mode(Mode.TEACH)
             if sensor is not None:
@@ -191,7 +206,7 @@ class _SimServices:
             started = recording.start(path, channels, records)
             self._demo_events_sent = 0
             try:
-                sim.start_demonstrator(style, seed, loop.teach_damping().tolist())
+                sim.start_demonstrator(style, seed, loop.teach_damping().tolist(), task)
             except ValueError as exc:
                 self.daemon.recordings.stop(str(path))
                 raise RequestError("style", str(exc)) from None
@@ -248,3 +263,52 @@ class _SimServices:
             grasp_frame=[float(v) for row in frame for v in row],
             grasped=bool(truth.get("grasped", False)),
         )
+
+    def appearance(self, request: spb.AppearanceRequest) -> spb.AppearanceReply:
+        """Rebuild the scene wearing a look drawn from ``seed`` (or its own), on one loop
+        call: control stops, the world reloads keeping its state, and the loop holds the
+        arm where it is (``SimulationControl.apply_appearance``)."""
+        seed = self._seed(request)
+        options = _appearance_options(request, secrets.randbits(63) if seed is None else seed)
+        sim = self.plugin.sim
+
+        def apply(loop: ControlLoop) -> spb.AppearanceReply:
+            loop.lease.command(request.client)
+            arm = loop.arm
+            if loop.mode is not Mode.STOPPED:
+                arm.stop_control()
+            try:
+                look = sim.apply_appearance(options)
+            finally:
+                if loop.mode is not Mode.STOPPED:
+                    arm.start_control(ControlMode.TORQUE)
+                state_seq = loop.resync("appearance changed")
+            return spb.AppearanceReply(
+                seed=options.seed,
+                randomized=look is not None,
+                parts=list(look.parts) if look is not None else [],
+                distractors=len(look.distractors) if look is not None else 0,
+                applied=look.summary() if look is not None else {},
+                state_seq=state_seq,
+            )
+
+        reply: spb.AppearanceReply = self.loop.call(apply, SCENE_TIMEOUT_S)
+        return reply
+
+
+def _appearance_options(request: spb.AppearanceRequest, seed: int) -> AppearanceOptions:
+    """The request's options, checked; a RequestError names the bad field."""
+    if not request.randomize and (request.distractors or request.parts):
+        field = "distractors" if request.distractors else "parts"
+        raise RequestError(field, "only with randomize (the scene's own look has none)")
+    document: dict[str, Any] = {
+        "seed": seed,
+        "randomize": request.randomize,
+        "distractors": request.distractors,
+    }
+    if request.parts:
+        document["parts"] = tuple(request.parts)
+    try:
+        return validate(AppearanceOptions, document)
+    except SpecError as exc:
+        raise RequestError(exc.field, exc.reason) from None

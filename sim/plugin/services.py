@@ -12,4 +12,5 @@ SIM_SERVICES: dict[str, tuple[type[Message], type[Message]]] = {
     "sim/demonstrate": (spb.DemonstrateRequest, spb.DemonstrateReply),
     "sim/demonstrator": (spb.DemonstratorRequest, spb.DemonstratorReply),
     "sim/ground_truth": (spb.GroundTruthRequest, spb.GroundTruthReply),
+    "sim/appearance": (spb.AppearanceRequest, spb.AppearanceReply),
 }

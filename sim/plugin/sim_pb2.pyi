@@ -7,12 +7,14 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class ResetRequest(_message.Message):
-    __slots__ = ("seed", "client")
+    __slots__ = ("seed", "start", "client")
     SEED_FIELD_NUMBER: _ClassVar[int]
+    START_FIELD_NUMBER: _ClassVar[int]
     CLIENT_FIELD_NUMBER: _ClassVar[int]
     seed: int
+    start: str
     client: str
-    def __init__(self, seed: _Optional[int] = ..., client: _Optional[str] = ...) -> None: ...
+    def __init__(self, seed: _Optional[int] = ..., start: _Optional[str] = ..., client: _Optional[str] = ...) -> None: ...
 
 class SceneRequest(_message.Message):
     __slots__ = ("scene", "seed", "client")
@@ -35,7 +37,7 @@ class SceneReply(_message.Message):
     def __init__(self, scene: _Optional[str] = ..., seed: _Optional[int] = ..., state_seq: _Optional[int] = ...) -> None: ...
 
 class DemonstrateRequest(_message.Message):
-    __slots__ = ("style", "seed", "name", "topics", "metadata", "overwrite", "client")
+    __slots__ = ("style", "seed", "name", "topics", "metadata", "overwrite", "task", "client")
     class MetadataEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -49,6 +51,7 @@ class DemonstrateRequest(_message.Message):
     TOPICS_FIELD_NUMBER: _ClassVar[int]
     METADATA_FIELD_NUMBER: _ClassVar[int]
     OVERWRITE_FIELD_NUMBER: _ClassVar[int]
+    TASK_FIELD_NUMBER: _ClassVar[int]
     CLIENT_FIELD_NUMBER: _ClassVar[int]
     style: str
     seed: int
@@ -56,8 +59,9 @@ class DemonstrateRequest(_message.Message):
     topics: _containers.RepeatedScalarFieldContainer[str]
     metadata: _containers.MessageMap[str, MetadataRecord]
     overwrite: bool
+    task: str
     client: str
-    def __init__(self, style: _Optional[str] = ..., seed: _Optional[int] = ..., name: _Optional[str] = ..., topics: _Optional[_Iterable[str]] = ..., metadata: _Optional[_Mapping[str, MetadataRecord]] = ..., overwrite: _Optional[bool] = ..., client: _Optional[str] = ...) -> None: ...
+    def __init__(self, style: _Optional[str] = ..., seed: _Optional[int] = ..., name: _Optional[str] = ..., topics: _Optional[_Iterable[str]] = ..., metadata: _Optional[_Mapping[str, MetadataRecord]] = ..., overwrite: _Optional[bool] = ..., task: _Optional[str] = ..., client: _Optional[str] = ...) -> None: ...
 
 class MetadataRecord(_message.Message):
     __slots__ = ("entries",)
@@ -89,6 +93,43 @@ class DemonstrateReply(_message.Message):
     scene: str
     state_seq: int
     def __init__(self, name: _Optional[str] = ..., path: _Optional[str] = ..., topics: _Optional[_Iterable[str]] = ..., style: _Optional[str] = ..., seed: _Optional[int] = ..., scene: _Optional[str] = ..., state_seq: _Optional[int] = ...) -> None: ...
+
+class AppearanceRequest(_message.Message):
+    __slots__ = ("seed", "randomize", "distractors", "parts", "client")
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    RANDOMIZE_FIELD_NUMBER: _ClassVar[int]
+    DISTRACTORS_FIELD_NUMBER: _ClassVar[int]
+    PARTS_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    seed: int
+    randomize: bool
+    distractors: int
+    parts: _containers.RepeatedScalarFieldContainer[str]
+    client: str
+    def __init__(self, seed: _Optional[int] = ..., randomize: _Optional[bool] = ..., distractors: _Optional[int] = ..., parts: _Optional[_Iterable[str]] = ..., client: _Optional[str] = ...) -> None: ...
+
+class AppearanceReply(_message.Message):
+    __slots__ = ("seed", "randomized", "parts", "distractors", "applied", "state_seq")
+    class AppliedEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: str
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[str] = ...) -> None: ...
+    SEED_FIELD_NUMBER: _ClassVar[int]
+    RANDOMIZED_FIELD_NUMBER: _ClassVar[int]
+    PARTS_FIELD_NUMBER: _ClassVar[int]
+    DISTRACTORS_FIELD_NUMBER: _ClassVar[int]
+    APPLIED_FIELD_NUMBER: _ClassVar[int]
+    STATE_SEQ_FIELD_NUMBER: _ClassVar[int]
+    seed: int
+    randomized: bool
+    parts: _containers.RepeatedScalarFieldContainer[str]
+    distractors: int
+    applied: _containers.ScalarMap[str, str]
+    state_seq: int
+    def __init__(self, seed: _Optional[int] = ..., randomized: _Optional[bool] = ..., parts: _Optional[_Iterable[str]] = ..., distractors: _Optional[int] = ..., applied: _Optional[_Mapping[str, str]] = ..., state_seq: _Optional[int] = ...) -> None: ...
 
 class DemonstratorRequest(_message.Message):
     __slots__ = ("client",)

@@ -8,6 +8,7 @@ class RigNames:
 
     ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
     ARM_ACTUATORS = tuple(f"panda_motor{i}" for i in range(1, 8))
+    LINK0 = "panda_link0"
     LINK7 = "panda_link7"
     FLANGE_SITE = "flange"
     EE_SITE = "ee"

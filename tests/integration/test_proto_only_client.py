@@ -62,6 +62,7 @@ CLIENT = textwrap.dedent(
         ("sim/scene", spb.SceneRequest(), spb.SceneReply),
         ("sim/demonstrator", spb.DemonstratorRequest(), spb.DemonstratorReply),
         ("sim/ground_truth", spb.GroundTruthRequest(), spb.GroundTruthReply),
+        ("sim/appearance", spb.AppearanceRequest(), spb.AppearanceReply),
         # The empty scene has no mechanism to demonstrate on: the answer is an Error.
         ("sim/demonstrate", spb.DemonstrateRequest(style="expert", name="demo.mcap"),
          spb.DemonstrateReply),

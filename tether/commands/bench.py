@@ -66,6 +66,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     cluster.add_argument("--json", action="store_true", help="print one JSON object")
     cluster.set_defaults(run=_run_cluster)
+    vision = names.add_parser(
+        "vision", help="the grasp detector: inference per frame, training step, projections"
+    )
+    vision.add_argument("--frames", type=int, default=30, help="timed inferences (30)")
+    vision.add_argument("--steps", type=int, default=6, help="timed training steps (6)")
+    vision.add_argument("--threads", type=int, help="torch threads (default: the CPU count)")
+    vision.add_argument(
+        "--backbone", choices=["compact", "mobilenet_v3_small"], help="(default: the config's)"
+    )
+    vision.add_argument("--json", action="store_true", help="print one JSON object")
+    vision.set_defaults(run=_run_vision)
 
 
 def _print(result: dict[str, object], as_json: bool) -> None:
@@ -160,4 +171,17 @@ def _run_cluster(args: argparse.Namespace) -> int:
     if not 5 <= args.trials <= 1000:
         raise ValueError(f"--trials: {args.trials} outside [5, 1000]")
     _print(run_cluster_bench(args.trials, args.jobs, args.cluster), args.json)
+    return 0
+
+
+def _run_vision(args: argparse.Namespace) -> int:
+    from tether.bench.vision import run_vision_bench
+
+    if not 1 <= args.frames <= 10_000:
+        raise ValueError(f"--frames: {args.frames} outside [1, 10000]")
+    if not 1 <= args.steps <= 1000:
+        raise ValueError(f"--steps: {args.steps} outside [1, 1000]")
+    if args.threads is not None and not 1 <= args.threads <= 256:
+        raise ValueError(f"--threads: {args.threads} outside [1, 256]")
+    _print(run_vision_bench(args.frames, args.steps, args.threads, args.backbone), args.json)
     return 0

@@ -16,6 +16,11 @@ def add_subcommands(demo: argparse.ArgumentParser) -> argparse._SubParsersAction
     record = sub.add_parser("record", help="record a demonstration by the scripted teacher")
     record.add_argument("--scene", required=True, help="scene name or mechanism spec file")
     record.add_argument("--teacher", choices=["expert", "forceful"], default="expert")
+    record.add_argument(
+        "--grasp",
+        action="store_true",
+        help="demonstrate the approach and the grasp from a free start, not the opening",
+    )
     record.add_argument("--out", type=Path, required=True, help="MCAP file to write")
     record.add_argument("--seed", type=int, help="reproduce exactly (default: a fresh one)")
     record.add_argument(
@@ -39,15 +44,17 @@ def run_record(args: argparse.Namespace) -> int:
     def report(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
+    task = "grasp" if args.grasp else "open"
     summary = record_demo(
-        args.scene, args.teacher, args.out, args.seed, args.max_duration, progress=report
+        args.scene, args.teacher, args.out, args.seed, args.max_duration, progress=report, task=task
     )
     result = {
         "out": str(summary.path),
         "scene": summary.scene,
         "teacher": summary.teacher,
+        "task": task,
         "seed": summary.seed,
-        "opened": summary.opened,
+        "grasped" if args.grasp else "opened": summary.opened,
         "duration_s": round(summary.duration_s, 3),
         "messages": summary.counts,
         "wall_s": round(summary.wall_s, 2),

@@ -17,12 +17,18 @@ from typing import Any
 
 from controller.client import TetherClient
 from tether.commands.connection import add_tls_arguments, client_transport
+from tether.commands.vision_collect import add_collect_command
+from tether.commands.vision_model import add_model_commands
 from vision.camera_feed import DEFAULT_SILENCE_S, CameraFeed, CameraSilentError, FrameError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("vision", help="vision processes (watch the camera)")
-    commands = parser.add_subparsers(dest="vision_command", required=True, metavar="{watch}")
+    parser = sub.add_parser(
+        "vision", help="vision processes (watch the camera, collect, train, evaluate)"
+    )
+    commands = parser.add_subparsers(
+        dest="vision_command", required=True, metavar="{watch,collect,train,eval}"
+    )
     watch = commands.add_parser("watch", help="report the camera's frames and silences")
     watch.add_argument("--connect", metavar="ENDPOINT", help="the daemon's zenoh endpoint")
     watch.add_argument("--robot", default="panda")
@@ -38,6 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     watch.add_argument("--json", action="store_true", help="print only the summary, as JSON")
     add_tls_arguments(watch)
     watch.set_defaults(run=run_watch)
+    add_collect_command(commands)
+    add_model_commands(commands)
 
 
 @dataclass

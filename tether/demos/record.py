@@ -40,11 +40,17 @@ DAEMON_ARGS = (
     "10",
     "--wrench-decimation",
     "10",
-    "--camera-hz",
-    "5",
 )
+#: Wrist frames of an opening demonstration [Hz].
+CAMERA_HZ = "5"
+#: A grasp demonstration's wrist camera runs at 6 Hz: its 7-10 s approach gives about the
+#: 50 images of the augmentation paper's demonstrations (Sec. IV).
+GRASP_CAMERA_HZ = "6"
 #: Recording goes on this long after the demonstrator is done [s of sim time].
 TAIL_S = 0.5
+#: The Franka Hand's grasp on a knob: any width it closes to within its 8 cm [m], at [N].
+GRASP_FORCE_N = 20.0
+GRASP_EPSILON_OUTER_M = 0.08
 
 
 @dataclass(frozen=True)
@@ -55,7 +61,7 @@ class DemoSummary:
     scene: str
     teacher: str
     seed: int
-    opened: bool
+    opened: bool  # the task done: opened, or (task ``grasp``) the fingers closed on the knob
     duration_s: float
     counts: dict[str, int]
     wall_s: float
@@ -70,8 +76,12 @@ def record_demo(
     robot: str = "panda",
     progress: Callable[[str], None] | None = None,
     client: TetherClient | None = None,
+    task: str = "open",
 ) -> DemoSummary:
-    """Record one demonstration of ``scene`` by the ``teacher`` style into ``out``.
+    """Record one demonstration of ``scene`` by the ``teacher`` style into ``out``: the
+    mechanism opened from the grasp (``task`` ``open``), or the approach and the grasp
+    from a free start (``grasp``), the gripper closed on the knob when the demonstrator
+    says it is there, as the person would press its button.
 
     Without ``client`` a daemon is started for the scene (recording into ``out``'s folder)
     and stopped afterwards; with one, the daemon records into its own folder and the file is
@@ -89,6 +99,7 @@ def record_demo(
                 *("--scene", str(scene), "--seed", str(seed), "--robot", robot),
                 *("--record-dir", str(out.parent)),
                 *DAEMON_ARGS,
+                *("--camera-hz", GRASP_CAMERA_HZ if task == "grasp" else CAMERA_HZ),
             ]
         ).start()
         own = TetherClient(robot=robot, transport=daemon.transport, name=f"demo-record-{seed}")
@@ -105,24 +116,29 @@ def record_demo(
             "teacher": teacher,
             "seed": str(seed),
             "robot": robot,
+            "task": task,
             "state_rate_hz": "100",
-            "image_rate_hz": "5",
+            "image_rate_hz": GRASP_CAMERA_HZ if task == "grasp" else CAMERA_HZ,
             "tether_version": __version__,
             "mujoco_version": mujoco.__version__,
             "python_version": platform.python_version(),
         }
-        started = sim.demonstrate(teacher, out.name, seed, TOPICS, overwrite=True)
+        topics = (*TOPICS, "gripper") if task == "grasp" else TOPICS
+        started = sim.demonstrate(teacher, out.name, seed, topics, overwrite=True, task=task)
         done_at = _wait_for_the_demonstrator(sim, max_duration_s, progress)
-        # End on the device clock, a fixed tail after the demonstrator let go or gave up:
-        # a seeded recording then holds the very same samples every time.
-        duration = done_at + TAIL_S
         truth = sim.ground_truth()
-        opened = truth.is_open
-        meta |= {
-            "opened": str(opened).lower(),
-            "duration_s": f"{duration:.3f}",
-            "mechanism": truth.type,
-        }
+        if task == "grasp":
+            opened = sim.demonstrator().opened and _close_the_gripper(demo_client, progress)
+            done_at = _sim_time(demo_client)
+            meta["grasped"] = str(opened).lower()
+        else:
+            opened = truth.is_open
+            meta["opened"] = str(opened).lower()
+        # End on the device clock, a fixed tail after the demonstrator let go or gave up
+        # (or the fingers closed): a seeded recording of an opening then holds the very
+        # same samples every time.
+        duration = done_at + TAIL_S
+        meta |= {"duration_s": f"{duration:.3f}", "mechanism": truth.type}
         summary = demo_client.stop_recording(started.name, {METADATA: meta}, at_time_s=duration)
         demo_client.set_mode("hold")
         if not _same_file(Path(started.path), out):
@@ -142,6 +158,18 @@ def record_demo(
         dict(summary.counts),
         time.perf_counter() - began,
     )
+
+
+def _close_the_gripper(client: TetherClient, progress: Callable[[str], None] | None) -> bool:
+    """Close the hand on whatever is between the fingers; whether it holds something."""
+    grasped = client.gripper_grasp(
+        0.0, GRASP_FORCE_N, epsilon_inner_m=0.0, epsilon_outer_m=GRASP_EPSILON_OUTER_M
+    )
+    width = client.state(timeout_s=5.0).gripper_width_m
+    if progress is not None:
+        verdict = "closed on the knob" if grasped else "closed on nothing"
+        progress(f"gripper {verdict} at {width * 1000:.1f} mm")
+    return grasped and width > 0.002
 
 
 def _wait_for_the_demonstrator(

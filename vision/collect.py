@@ -1,0 +1,346 @@
+"""Visual augmentation (augmentation paper, Sec. IV, Fig. 4): the robot sweeps its wrist
+camera through poses in a cone pointing at the demonstrated grasp point, and every frame is
+labelled from proprioception alone.
+
+It runs as a client of the daemon, as any vision process does. The cone's poses
+(``vision.cone``), in an order that travels little, are the waypoints of sweeps: each sweep
+starts with a ``move_to_pose`` to its first waypoint and then follows the rest as one
+``track_trajectory`` at a slow, steady pace, while the camera streams. Every frame is
+stamped with its exposure on the device clock (docs/protocol.md), so it is paired with the
+state of that instant: the camera's pose is that state's end-effector pose times the
+hand-eye calibration from ``tf``, and the label is the demonstrated gripper's volume
+projected into that view (``vision.labels``), a box and the grasp's yaw in the image.
+Taking the views in motion, rather than stopping at each, is what makes 2500 images a
+matter of minutes: the camera gives 15 of them per second of device time.
+
+Nothing here reads the simulator's ground truth. In sim the caller may pass
+``change_appearance``, which asks the daemon's sim services for a new look of the scene
+(domain randomization) before every sweep of ``appearance_every`` images. A sweep the arm
+cannot make (a waypoint out of reach, a safety stop) ends early and the next one starts:
+its frames up to then are kept, the failure is counted in the summary, never hidden.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller.client import ClientError, TetherClient
+from controller.streams import RobotState
+from drivers.spatial import quat_xyzw_from_matrix, rotation_error
+from vision.camera_feed import CameraFeed, CameraFrame, FrameError
+from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_poses
+from vision.dataset import DatasetWriter
+from vision.grasp_demo import GraspDemonstration
+from vision.labels import grasp_yaw_rad, project_box
+
+log = logging.getLogger(__name__)
+
+#: The move to a sweep's start: peak speeds [m/s], [rad/s], and what counts as arrived [m,
+#: rad]. The label uses the pose the arm reached, not the one it was sent to.
+MOVE_SPEED_M_PER_S = 0.3
+MOVE_ANGULAR_SPEED_RAD_PER_S = 1.2
+POSITION_TOLERANCE_M = 0.004
+ROTATION_TOLERANCE_RAD = 0.03
+SETTLE_TIME_S = 1.0
+MOVE_TIMEOUT_S = 30.0
+#: The sweep's pace between waypoints [m/s], [rad/s], and its shortest leg [s]: slow enough
+#: that a frame is sharp on a real camera and that the impedance controller tracks closely.
+SWEEP_SPEED_M_PER_S = 0.12
+SWEEP_ANGULAR_SPEED_RAD_PER_S = 0.8
+MIN_LEG_S = 0.25
+#: About this many frames fall in one leg, at the sim camera's 15 Hz: a waypoint per five
+#: images keeps every view a fresh one.
+IMAGES_PER_WAYPOINT = 5
+#: A frame is labelled from the state nearest its exposure; none within this is a gap [s].
+MAX_STATE_GAP_S = 0.006
+#: Joint 7's range the views keep to [rad]: the Panda's ±2.897 less room for the tracking.
+WRIST_RANGE_RAD = 2.5
+#: This many sweeps failing in a row ends a collection: the arm is stuck somewhere.
+MAX_FAILED_SWEEPS = 5
+
+
+class CollectError(RuntimeError):
+    """A collection that cannot go on; the message says why and what was kept."""
+
+
+@dataclass
+class CollectSummary:
+    images: int = 0
+    labelled: int = 0
+    failed_sweeps: int = 0
+    failures: dict[str, int] = field(default_factory=dict)
+    appearance_changes: int = 0
+    wall_s: float = 0.0
+    device_s: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            **self.__dict__,
+            "wall_s": round(self.wall_s, 1),
+            "device_s": round(self.device_s, 1),
+        }
+
+
+def target_tcp_pose(
+    base_T_camera: NDArray[np.float64], tcp_T_camera: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The end-effector pose (4, 4) that puts the wrist camera at ``base_T_camera``."""
+    out: NDArray[np.float64] = base_T_camera @ np.linalg.inv(tcp_T_camera)
+    return out
+
+
+def move_spec(base_T_tcp: NDArray[np.float64]) -> dict[str, Any]:
+    """A ``move_to_pose`` skill to ``base_T_tcp``."""
+    return {
+        "type": "move_to_pose",
+        "timeout_s": MOVE_TIMEOUT_S,
+        "params": {
+            "position_m": base_T_tcp[:3, 3].tolist(),
+            "quaternion_xyzw": list(quat_xyzw_from_matrix(base_T_tcp[:3, :3])),
+            "max_speed_m_per_s": MOVE_SPEED_M_PER_S,
+            "max_angular_speed_rad_per_s": MOVE_ANGULAR_SPEED_RAD_PER_S,
+            "position_tolerance_m": POSITION_TOLERANCE_M,
+            "rotation_tolerance_rad": ROTATION_TOLERANCE_RAD,
+            "settle_time_s": SETTLE_TIME_S,
+        },
+    }
+
+
+def collect(
+    client: TetherClient,
+    feed: CameraFeed,
+    demo: GraspDemonstration,
+    out: str | Path,
+    images: int,
+    cone: ConeSpec | None = None,
+    seed: int = 0,
+    change_appearance: Callable[[int], dict[str, Any]] | None = None,
+    appearance_every: int = 100,
+    overwrite: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> CollectSummary:
+    """Take ``images`` labelled views of the demonstrated grasp into the dataset folder
+    ``out``, in sweeps of ``appearance_every`` images; ``change_appearance(seed)`` (sim only)
+    is called before each sweep. The caller holds the command lease and has the hand clear
+    of the mechanism."""
+    cone = cone or ConeSpec()
+    rng = np.random.default_rng(seed)
+    axis = cone_axis(cone, demo.base_T_tcp_grasp, demo.base_T_camera_at_start)
+    # Twice the waypoints the images need: sweeps that end early leave some unvisited.
+    count = 2 * max(2, -(-images // IMAGES_PER_WAYPOINT))
+    poses = sample_camera_poses(demo.base_T_tcp_grasp[:3, 3], axis, cone, count, rng)
+    now = client.state(timeout_s=5.0)
+    poses = within_wrist_range(poses, now.ee_pose, float(now.q[6]), demo.tcp_T_camera)
+    here = now.ee_pose @ demo.tcp_T_camera
+    nearest = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - here[:3, 3], axis=1)))
+    waypoints = [
+        target_tcp_pose(poses[i], demo.tcp_T_camera) for i in order_for_travel(poses, start=nearest)
+    ]
+    per_sweep = max(2, -(-appearance_every // IMAGES_PER_WAYPOINT) + 1)
+    summary = CollectSummary()
+    began, device_began = time.perf_counter(), client.state().time_s
+    manifest = {
+        "mechanism": demo.metadata.get("mechanism", demo.metadata.get("scene", "")),
+        "demo": str(demo.path),
+        "camera": {
+            "image_size_wh": list(demo.image_size_wh),
+            "tcp_T_camera": _rows(demo.tcp_T_camera),
+        },
+        "cone": cone.model_dump(mode="json") | {"axis_base": axis.tolist(), "seed": seed},
+        "randomization": {"appearance_every": appearance_every if change_appearance else 0},
+    }
+    with DatasetWriter(out, manifest, overwrite=overwrite) as writer:
+        sweep = _Sweep(client, feed, demo, writer, summary, progress, images)
+        failures_in_a_row = 0
+        while summary.images < images and waypoints:
+            legs, waypoints = waypoints[:per_sweep], waypoints[per_sweep - 1 :]
+            if len(waypoints) < 2:
+                waypoints = []
+            appearance_seed = 0
+            if change_appearance is not None:
+                appearance_seed = int(rng.integers(0, 2**31))
+                change_appearance(appearance_seed)
+                summary.appearance_changes += 1
+            quota = min(images, summary.images + appearance_every)
+            failed = summary.failed_sweeps
+            sweep.run(legs, quota, appearance_seed)
+            failures_in_a_row = failures_in_a_row + 1 if summary.failed_sweeps > failed else 0
+            if failures_in_a_row >= MAX_FAILED_SWEEPS:
+                raise CollectError(
+                    f"{failures_in_a_row} sweeps in a row failed ({summary.failures}); "
+                    f"{summary.images} images kept in {out}"
+                )
+    summary.wall_s = time.perf_counter() - began
+    summary.device_s = client.state().time_s - device_began
+    return summary
+
+
+def within_wrist_range(
+    base_T_cameras: NDArray[np.float64],
+    base_T_tcp_now: NDArray[np.float64],
+    q7_now_rad: float,
+    tcp_T_camera: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The camera poses (n, 4, 4), each turned half a turn about its optical axis where that
+    keeps the wrist's last joint inside ``WRIST_RANGE_RAD``. Joint 7 turns the hand about its
+    approach, so a view rolled by r from the present hand needs q7 + r, roughly; the
+    gripper's π-symmetry makes the half-turned view the same view for a label (its yaw is
+    π-periodic), so every yaw is still covered, within the wrist's reach."""
+    flip = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the optical axis
+    out = np.array(base_T_cameras, dtype=np.float64)
+    reference = base_T_tcp_now[:3, :3]
+    for i, camera in enumerate(out):
+        options = (camera, camera @ flip)
+        q7 = [
+            q7_now_rad + _turn_about_z(reference, (c @ np.linalg.inv(tcp_T_camera))[:3, :3])
+            for c in options
+        ]
+        out[i] = options[int(np.argmin(np.abs(q7)))] if abs(q7[0]) > WRIST_RANGE_RAD else camera
+    return out
+
+
+def _turn_about_z(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    """The angle [rad] that turns rotation ``a`` (3, 3) into ``b`` about its own z axis."""
+    relative = a.T @ b
+    return math.atan2(relative[1, 0] - relative[0, 1], relative[0, 0] + relative[1, 1])
+
+
+def sweep_spec(waypoints: list[NDArray[np.float64]]) -> dict[str, Any]:
+    """A ``track_trajectory`` through ``waypoints`` (TCP poses (4, 4)) at the sweep's pace."""
+    times = [0.0]
+    for a, b in itertools.pairwise(waypoints):
+        length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
+        turn = float(np.linalg.norm(rotation_error(b[:3, :3], a[:3, :3])))
+        leg = max(MIN_LEG_S, length / SWEEP_SPEED_M_PER_S, turn / SWEEP_ANGULAR_SPEED_RAD_PER_S)
+        times.append(times[-1] + leg)
+    return {
+        "type": "track_trajectory",
+        "timeout_s": times[-1] + 30.0,
+        "params": {
+            "times_s": [round(t, 6) for t in times],
+            "positions": [p[:3, 3].tolist() for p in waypoints],
+            "quaternions": [list(quat_xyzw_from_matrix(p[:3, :3])) for p in waypoints],
+            "hold_s": 0.1,
+        },
+    }
+
+
+@dataclass
+class _Sweep:
+    """One sweep at a time: to its start, then along it, labelling the frames it takes."""
+
+    client: TetherClient
+    feed: CameraFeed
+    demo: GraspDemonstration
+    writer: DatasetWriter
+    summary: CollectSummary
+    progress: Callable[[int, int], None] | None
+    images: int
+
+    def run(self, waypoints: list[NDArray[np.float64]], quota: int, appearance_seed: int) -> None:
+        reason = _move(self.client, waypoints[0])
+        if reason:
+            self._failed(f"start {reason}")
+            return
+        with self.client.subscribe_state(capacity=20_000) as states:
+            skill_id = self.client.start_skill(sweep_spec(waypoints))
+            started_s = self.client.state(timeout_s=5.0).time_s
+            history = _StateHistory()
+            while self.summary.images < quota:
+                try:
+                    frame = self.feed.frame()
+                except FrameError:
+                    continue
+                history.extend(states.drain())
+                status = self.client.skill_status(skill_id)
+                if frame.stamp_ns * 1e-9 < started_s:
+                    continue  # exposed before the sweep began
+                pose = history.at(frame.stamp_ns * 1e-9)
+                if pose is not None:
+                    self._label(frame, pose, appearance_seed)
+                if status.status != "running":
+                    if not status.ok:
+                        self._failed(status.status)
+                    break
+            else:
+                try:
+                    self.client.abort_skill(skill_id)
+                except ClientError:
+                    pass  # it ended meanwhile
+
+    def _label(self, frame: CameraFrame, base_T_tcp: NDArray[np.float64], seed: int) -> None:
+        demo = self.demo
+        base_T_camera = base_T_tcp @ demo.tcp_T_camera
+        size = (frame.color.shape[1], frame.color.shape[0])
+        box = project_box(
+            demo.base_T_tcp_grasp, base_T_camera, frame.camera_matrix, size, demo.grasp_width_m
+        )
+        yaw = None
+        if box is not None:
+            yaw = grasp_yaw_rad(demo.base_T_tcp_grasp, base_T_camera, frame.camera_matrix)
+            self.summary.labelled += 1
+        self.writer.add(
+            frame.color,
+            frame.depth_m,
+            frame.camera_matrix,
+            base_T_camera,
+            box,
+            yaw,
+            frame.stamp_ns,
+            seed,
+        )
+        self.summary.images += 1
+        if self.progress is not None:
+            self.progress(self.summary.images, self.images)
+
+    def _failed(self, reason: str) -> None:
+        self.summary.failed_sweeps += 1
+        self.summary.failures[reason] = self.summary.failures.get(reason, 0) + 1
+
+
+class _StateHistory:
+    """The recent states' device times and end-effector poses, to look a frame's up."""
+
+    def __init__(self) -> None:
+        self.times: deque[float] = deque(maxlen=5000)
+        self.poses: deque[NDArray[np.float64]] = deque(maxlen=5000)
+
+    def extend(self, states: Iterable[RobotState]) -> None:
+        for state in states:
+            self.times.append(state.time_s)
+            self.poses.append(state.ee_pose)
+
+    def at(self, time_s: float) -> NDArray[np.float64] | None:
+        """The pose of the state nearest ``time_s``, or None without one close enough."""
+        if not self.times:
+            return None
+        times = np.fromiter(self.times, dtype=np.float64)
+        i = int(np.argmin(np.abs(times - time_s)))
+        return self.poses[i] if abs(times[i] - time_s) <= MAX_STATE_GAP_S else None
+
+
+def _move(client: TetherClient, base_T_tcp: NDArray[np.float64]) -> str:
+    """Take the arm to ``base_T_tcp``; "" when it got there, else why not."""
+    try:
+        result = client.run_skill(move_spec(base_T_tcp), timeout_s=MOVE_TIMEOUT_S, check=False)
+    except ClientError as exc:
+        return f"{type(exc).__name__}"
+    if result.ok:
+        return ""
+    log.info("sweep start unreachable: %s", result.message)
+    return result.status
+
+
+def _rows(matrix: NDArray[np.float64]) -> list[list[float]]:
+    return [[float(v) for v in row] for row in matrix]
