@@ -16,9 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.spatial import so3_exp
-from sim.reach import limit_margin, solve_ik, solve_ik_along
+from sim.reach import limit_margin, solve_ik_along
 from sim.rig.names import RigNames
-from sim.scenes import FORWARD_Q, READY_Q
+from sim.scenes import natural_postures
 
 #: How far back from the grasp the hand starts [m] (20-40 cm), along the approach turned up
 #: by at most ``UP_TURN_RAD``: straight back from a front grasp (a drawer's handle) ends up
@@ -104,17 +104,7 @@ def free_start_q(
     failure = ""
     for _ in range(ATTEMPTS):
         target = free_start_pose(grasp_pose, rng)
-        base_yaw = float(np.arctan2(target[1, 3], target[0, 3]))
-        solutions = []
-        for posture in (READY_Q, FORWARD_Q):
-            for wrist_turn in (0.0, np.pi / 2, -np.pi / 2):
-                seed = posture.copy()
-                seed[0] = base_yaw
-                seed[6] += wrist_turn
-                try:
-                    solutions.append(solve_ik(model, target, seed))
-                except ValueError as exc:
-                    failure = str(exc)
+        solutions, failure = natural_postures(model, target)
         solutions = [q for q in solutions if limit_margin(q) >= MIN_LIMIT_MARGIN]
         for q in sorted(solutions, key=limit_margin, reverse=True):
             postures = way_in(model, q, target, grasp_pose)

@@ -28,16 +28,15 @@ from drivers.spatial import rotation_error
 from sim.free_start import way_in
 from sim.mechanisms import MechanismState
 from sim.oracle import min_jerk
-from sim.rig.names import RigNames
 from sim.teacher import (
     TREMOR_TAU_S,
     WRIST_NM_PER_RAD,
     WRIST_NM_S_PER_RAD,
+    ArmDrag,
     TeacherEvent,
     TeacherStyle,
     _cross,
     _twist,
-    carry_drag,
 )
 from sim.world import SimWorld
 
@@ -112,14 +111,8 @@ class GraspTeacher:
         self.succeeded = False
         m = world.model
         self._state = MechanismState(m, mechanism)
-        self._link7 = m.body(RigNames.LINK7).id
-        self._ee = m.site(RigNames.EE_SITE).id
-        self._arm_dofs = np.array([m.joint(j).dofadr[0] for j in RigNames.ARM_JOINTS])
-        drag = m.dof_damping[self._arm_dofs].copy()
-        if arm_damping_nm_s_per_rad is not None:
-            drag += np.asarray(arm_damping_nm_s_per_rad, dtype=np.float64)
-        self._arm_drag = drag
-        self._jac = np.zeros((6, m.nv))
+        self._drag = ArmDrag(world, arm_damping_nm_s_per_rad)
+        self._link7, self._ee = self._drag.link7, self._drag.ee_site
         self._scratch = mujoco.MjData(m)
         self._prev_target: NDArray[np.float64] | None = None
         with world.lock:
@@ -232,15 +225,7 @@ class GraspTeacher:
         # Pushed at the handle with its line of action through the end effector.
         wrench = np.concatenate([force, _cross(pose[:3, 3] - d.xipos[self._link7], force)])
         wrench[3:] += couple + self._turn_integral
-        drag = carry_drag(
-            self.world,
-            self._jac,
-            self._ee,
-            self._link7,
-            self._arm_dofs,
-            self._arm_drag,
-            target_twist,
-        )
+        drag = self._drag.carry(target_twist)
         d.xfrc_applied[self._link7] = wrench + drag
         if self._stretch == len(self._stretches) and not self.done:
             self._check_arrival(now, pose, twist)

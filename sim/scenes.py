@@ -112,10 +112,22 @@ def _grasp_posture(spec: mujoco.MjSpec, mechanism: Mechanism) -> NDArray[np.floa
     target = np.eye(4)
     target[:3, :3] = data.site_xmat[site].reshape(3, 3)
     target[:3, 3] = data.site_xpos[site]
+    # Of the postures that reach the grasp, the one farthest from any joint limit: the trial
+    # moves from there.
+    solutions, failure = natural_postures(model, target)
+    if not solutions:
+        raise ValueError(f"{mechanism.name}: {failure}")
+    return max(solutions, key=limit_margin)
+
+
+def natural_postures(
+    model: mujoco.MjModel, target: NDArray[np.float64]
+) -> tuple[list[NDArray[np.float64]], str]:
+    """The arm's postures (7,) that put the end effector at ``target`` (4, 4), solved from
+    the natural seeds (hand down or forward, the base turned toward the target, the wrist
+    turned either way), and why the last seed that failed did."""
     base_yaw = float(np.arctan2(target[1, 3], target[0, 3]))
     solutions, failure = [], ""
-    # Seeds: hand down or forward, the wrist turned either way. Of the postures that reach
-    # the grasp, keep the one farthest from any joint limit: the trial moves from there.
     for posture in (READY_Q, FORWARD_Q):
         for wrist_turn in (0.0, np.pi / 2, -np.pi / 2):
             seed = posture.copy()
@@ -125,6 +137,4 @@ def _grasp_posture(spec: mujoco.MjSpec, mechanism: Mechanism) -> NDArray[np.floa
                 solutions.append(solve_ik(model, target, seed))
             except ValueError as exc:
                 failure = str(exc)
-    if not solutions:
-        raise ValueError(f"{mechanism.name}: {failure}")
-    return max(solutions, key=limit_margin)
+    return solutions, failure

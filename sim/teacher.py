@@ -208,15 +208,8 @@ class Teacher:
         self._start_after_s = 0.0
         self.succeeded = False
         self._state = MechanismState(world.model, mechanism)
-        m = world.model
-        self._link7 = m.body(RigNames.LINK7).id
-        self._arm_dofs = np.array([m.joint(j).dofadr[0] for j in RigNames.ARM_JOINTS])
-        drag = m.dof_damping[self._arm_dofs].copy()
-        if arm_damping_nm_s_per_rad is not None:
-            drag += np.asarray(arm_damping_nm_s_per_rad, dtype=np.float64)
-        self._arm_drag = drag
-        self._jac = np.zeros((6, m.nv))
-        self._ee = m.site(RigNames.EE_SITE).id
+        self._drag = ArmDrag(world, arm_damping_nm_s_per_rad)
+        self._link7, self._ee = self._drag.link7, self._drag.ee_site
         with world.lock:
             self._prev_pose = self._state.grasp_frame(world.data)
         self._legs = self._plan()
@@ -411,15 +404,7 @@ class Teacher:
         return target, _twist(previous, target, self.world.dt)
 
     def _carry_drag(self, intent_twist: NDArray[np.float64]) -> NDArray[np.float64]:
-        return carry_drag(
-            self.world,
-            self._jac,
-            self._ee,
-            self._link7,
-            self._arm_dofs,
-            self._arm_drag,
-            intent_twist,
-        )
+        return self._drag.carry(intent_twist)
 
     def _advance(self, leg: _Leg, now: float) -> None:
         """Move along the stretch at a wobbling pace, holding still while hesitating."""
@@ -491,26 +476,35 @@ class Teacher:
         self._event(now, "done", f"teacher ({self.style}): {verdict}")
 
 
-def carry_drag(
-    world: SimWorld,
-    jac: NDArray[np.float64],
-    ee_site: int,
-    link7: int,
-    arm_dofs: NDArray[np.int64],
-    drag_nm_s_per_rad: NDArray[np.float64],
-    intent_twist: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Wrench (6,) at link 7's centre of mass whose joint torques cancel the arm's joint
-    damping (``drag_nm_s_per_rad``, (7,)) at the joint velocities of the intended
-    end-effector twist (6,). ``jac`` (6, nv) is scratch space."""
-    if not intent_twist.any():
-        return np.zeros(6)
-    m, d = world.model, world.data
-    mujoco.mj_jacSite(m, d, jac[:3], jac[3:], ee_site)
-    dq = np.linalg.lstsq(jac[:, arm_dofs], intent_twist, rcond=None)[0]  # (7,)
-    mujoco.mj_jacBodyCom(m, d, jac[:3], jac[3:], link7)
-    wrench = np.linalg.lstsq(jac[:, arm_dofs].T, drag_nm_s_per_rad * dq, rcond=None)[0]
-    return np.asarray(wrench, dtype=np.float64)
+class ArmDrag:
+    """The arm's drag as a person guiding it feels it: the joints' own damping and teach
+    mode's (``arm_damping_nm_s_per_rad``, (7,)), and the handle wrench that carries it."""
+
+    def __init__(
+        self, world: SimWorld, arm_damping_nm_s_per_rad: NDArray[np.float64] | None = None
+    ) -> None:
+        m = world.model
+        self.world = world
+        self.link7 = m.body(RigNames.LINK7).id
+        self.ee_site = m.site(RigNames.EE_SITE).id
+        self.arm_dofs = np.array([m.joint(j).dofadr[0] for j in RigNames.ARM_JOINTS])
+        drag = m.dof_damping[self.arm_dofs].copy()
+        if arm_damping_nm_s_per_rad is not None:
+            drag += np.asarray(arm_damping_nm_s_per_rad, dtype=np.float64)
+        self.drag_nm_s_per_rad = drag
+        self._jac = np.zeros((6, m.nv))
+
+    def carry(self, intent_twist: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Wrench (6,) at link 7's centre of mass whose joint torques cancel the drag at the
+        joint velocities of the intended end-effector twist (6,)."""
+        if not intent_twist.any():
+            return np.zeros(6)
+        m, d, jac, dofs = self.world.model, self.world.data, self._jac, self.arm_dofs
+        mujoco.mj_jacSite(m, d, jac[:3], jac[3:], self.ee_site)
+        dq = np.linalg.lstsq(jac[:, dofs], intent_twist, rcond=None)[0]  # (7,)
+        mujoco.mj_jacBodyCom(m, d, jac[:3], jac[3:], self.link7)
+        wrench = np.linalg.lstsq(jac[:, dofs].T, self.drag_nm_s_per_rad * dq, rcond=None)[0]
+        return np.asarray(wrench, dtype=np.float64)
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
