@@ -11,8 +11,8 @@ space, each posture reached from the last in small IK steps (``sim.reach.solve_i
 and steered in task space: the hand's target is where the arm's kinematics put it along the
 stretch, a path the arm can follow without a flip of its wrist. Arrived and still, they say
 so (phase ``at_grasp``) and hold on; the recording's client closes the gripper then, as the
-person would press its button (``tether demo record --grasp``). The approach takes 7-10 s, so
-a 6 Hz wrist camera takes about 50 images of it (the augmentation paper's "around 50").
+person would press its button (``tether demo record --grasp``). The approach takes 5-8 s, so
+an 8 Hz wrist camera takes about 50 images of it (the augmentation paper's "around 50").
 Seeded it repeats exactly.
 """
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import re
 import time
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -65,7 +66,10 @@ IMAGES_PER_WAYPOINT = 5
 #: A frame is labelled from the state nearest its exposure; none within this is a gap [s].
 MAX_STATE_GAP_S = 0.006
 #: Joint 7's range the views keep to [rad]: the Panda's ±2.897 less room for the tracking.
-WRIST_RANGE_RAD = 2.5
+WRIST_RANGE_RAD = 2.3
+#: A camera silent this long ends the collection [s] (CameraSilentError): a render
+#: process starved on a loaded host goes quiet for seconds, a pulled cable for good.
+FRAME_TIMEOUT_S = 15.0
 #: This many sweeps failing in a row ends a collection: the arm is stuck somewhere.
 MAX_FAILED_SWEEPS = 5
 
@@ -143,6 +147,8 @@ def collect(
     now = client.state(timeout_s=5.0)
     poses = within_wrist_range(poses, now.ee_pose, float(now.q[6]), demo.tcp_T_camera)
     here = now.ee_pose @ demo.tcp_T_camera
+    off_axis = np.arccos(np.clip(-(poses[:, :3, 2] @ axis), -1.0, 1.0))
+    home = target_tcp_pose(poses[int(np.argmin(off_axis))], demo.tcp_T_camera)
     nearest = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - here[:3, 3], axis=1)))
     waypoints = [
         target_tcp_pose(poses[i], demo.tcp_T_camera) for i in order_for_travel(poses, start=nearest)
@@ -175,11 +181,20 @@ def collect(
             quota = min(images, summary.images + appearance_every)
             failed = summary.failed_sweeps
             sweep.run(legs, quota, appearance_seed)
-            failures_in_a_row = failures_in_a_row + 1 if summary.failed_sweeps > failed else 0
-            if failures_in_a_row >= MAX_FAILED_SWEEPS:
+            if summary.failed_sweeps == failed:
+                failures_in_a_row = 0
+                continue
+            failures_in_a_row += 1
+            # After a failure (a view out of reach, a safety stop), back to the cone's
+            # centre, away from the joint limits, and on past the views near the failed one
+            # (the travel order keeps neighbours together).
+            waypoints = waypoints[per_sweep:]
+            reason = _move(client, home)
+            if reason or failures_in_a_row >= MAX_FAILED_SWEEPS:
                 raise CollectError(
-                    f"{failures_in_a_row} sweeps in a row failed ({summary.failures}); "
-                    f"{summary.images} images kept in {out}"
+                    f"{failures_in_a_row} sweeps in a row failed ({summary.failures})"
+                    + (f", and the way back to the cone's centre too ({reason})" if reason else "")
+                    + f"; {summary.images} images kept in {out}"
                 )
     summary.wall_s = time.perf_counter() - began
     summary.device_s = client.state().time_s - device_began
@@ -249,6 +264,13 @@ class _Sweep:
     images: int
 
     def run(self, waypoints: list[NDArray[np.float64]], quota: int, appearance_seed: int) -> None:
+        # The wrist's range from where the arm is now: the estimate is good near the hand.
+        now = self.client.state(timeout_s=5.0)
+        hand_eye = self.demo.tcp_T_camera
+        cameras = within_wrist_range(
+            np.array([w @ hand_eye for w in waypoints]), now.ee_pose, float(now.q[6]), hand_eye
+        )
+        waypoints = [target_tcp_pose(c, hand_eye) for c in cameras]
         reason = _move(self.client, waypoints[0])
         if reason:
             self._failed(f"start {reason}")
@@ -259,7 +281,7 @@ class _Sweep:
             history = _StateHistory()
             while self.summary.images < quota:
                 try:
-                    frame = self.feed.frame()
+                    frame = self.feed.frame(timeout_s=FRAME_TIMEOUT_S)
                 except FrameError:
                     continue
                 history.extend(states.drain())
@@ -271,7 +293,7 @@ class _Sweep:
                     self._label(frame, pose, appearance_seed)
                 if status.status != "running":
                     if not status.ok:
-                        self._failed(status.status)
+                        self._failed(_kind(status.message or status.status))
                     break
             else:
                 try:
@@ -305,6 +327,7 @@ class _Sweep:
             self.progress(self.summary.images, self.images)
 
     def _failed(self, reason: str) -> None:
+        log.info("sweep failed: %s", reason)
         self.summary.failed_sweeps += 1
         self.summary.failures[reason] = self.summary.failures.get(reason, 0) + 1
 
@@ -335,11 +358,14 @@ def _move(client: TetherClient, base_T_tcp: NDArray[np.float64]) -> str:
     try:
         result = client.run_skill(move_spec(base_T_tcp), timeout_s=MOVE_TIMEOUT_S, check=False)
     except ClientError as exc:
-        return f"{type(exc).__name__}"
-    if result.ok:
-        return ""
-    log.info("sweep start unreachable: %s", result.message)
-    return result.status
+        return f"{type(exc).__name__}: {exc}"
+    return "" if result.ok else _kind(result.message or result.status)
+
+
+def _kind(message: str) -> str:
+    """A failure's message without its measurements (joint numbers kept), to count failures
+    of one kind together."""
+    return re.sub(r"-?\d+\.\d+", "#", message)[:120]
 
 
 def _rows(matrix: NDArray[np.float64]) -> list[list[float]]:

@@ -61,10 +61,12 @@ class ConeSpec(Model):
     aim_jitter_deg: Annotated[
         Finite, limits(0.0, 20.0, "deg", "largest angle of the optical axis off the apex")
     ] = 8.0
-    #: "demonstration": toward the wrist camera at a demonstration frame (the view the person
-    #: gave); "approach": back along the grasp's approach (-TCP z), the surface normal for a
-    #: grasp perpendicular to the surface.
-    axis: Literal["demonstration", "approach"] = "demonstration"
+    #: "approach": back along the grasp's approach (-TCP z), the surface normal for a grasp
+    #: perpendicular to the surface (Sec. IV); "demonstration": toward the wrist camera at the
+    #: demonstration's first frame (the view the person happened to start from: a start
+    #: leaning 20° past a latch lock tipped the cone's far side to 45° over the lock, where
+    #: the hand was blocked by it).
+    axis: Literal["demonstration", "approach"] = "approach"
     #: The image's up at zero roll, in the base frame (normalised when used).
     up_base: tuple[Finite, Finite, Finite] = (0.0, 0.0, 1.0)
 

@@ -80,11 +80,17 @@ class SimCamera(RgbdCamera):
         os.environ.setdefault("MUJOCO_GL", "egl")
         try:
             self._start_worker()
+            # The worker took seconds to start, outside the world's lock: a scene or a look
+            # loaded meanwhile is not in its copy of the model, and this camera was not yet
+            # told. Hooked in under the lock, it starts again on the model now loaded.
+            with self._world.lock:
+                self._world.add_step_hook(self._tick)
+                self._world.add_reset_listener(self._on_reset)
+                if self._worker_model is not self._world.model:  # rare: holds the lock
+                    self._on_reset(reloaded=True)
         except Exception:
             self._attachment.release()
             raise
-        self._world.add_step_hook(self._tick)
-        self._world.add_reset_listener(self._on_reset)
 
     def _on_reset(self, reloaded: bool) -> None:
         self._pending.clear()
@@ -108,6 +114,7 @@ class SimCamera(RgbdCamera):
             depth_noise_scale=noise.depth_scale,
         )
         try:
+            self._worker_model = world.model
             self._worker = RenderWorker(world.model, config)
         except OSError as exc:
             raise DeviceConnectionError(f"sim camera could not start its renderer: {exc}") from exc

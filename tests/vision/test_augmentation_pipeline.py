@@ -35,6 +35,7 @@ def _args(**given: object) -> argparse.Namespace:
         "scene": None,
         "randomize": False,
         "distractors": 2,
+        "parts": [],
         "appearance_every": 3,
         "from_demo": False,
         "overwrite": False,

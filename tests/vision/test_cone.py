@@ -116,10 +116,11 @@ def test_cone_axis_choices() -> None:
     camera = np.eye(4)
     camera[:3, 3] = TARGET + np.array([-0.1, 0.0, 0.3])
     assert np.allclose(cone_axis(ConeSpec(axis="approach"), grasp), [0, 0, 1])
-    toward = cone_axis(ConeSpec(), grasp, camera)
+    assert ConeSpec().axis == "approach"
+    toward = cone_axis(ConeSpec(axis="demonstration"), grasp, camera)
     assert np.allclose(toward, np.array([-0.1, 0.0, 0.3]) / math.hypot(0.1, 0.3))
     with pytest.raises(ValueError, match="base_T_camera_demo"):
-        cone_axis(ConeSpec(), grasp)
+        cone_axis(ConeSpec(axis="demonstration"), grasp)
 
 
 def test_travel_order_is_a_permutation_shorter_than_the_sampled_order(tmp_path: Path) -> None:

@@ -56,6 +56,14 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
     )
     collect_cmd.add_argument("--distractors", type=int, default=3, help="with --randomize")
     collect_cmd.add_argument(
+        "--parts",
+        nargs="+",
+        default=[],
+        metavar="PART",
+        help="with --randomize, only these (table, mechanism, background, lighting, camera; "
+        "default all): leave mechanism out to keep its own look",
+    )
+    collect_cmd.add_argument(
         "--appearance-every", type=int, default=100, help="images per sweep, and per look"
     )
     collect_cmd.add_argument(
@@ -108,7 +116,7 @@ def _collect(
     if args.randomize and sim is not None:
 
         def change(seed: int) -> dict[str, Any]:
-            reply = sim.appearance(seed=seed, distractors=args.distractors)
+            reply = sim.appearance(seed=seed, distractors=args.distractors, parts=args.parts)
             return dict(reply.applied)
 
     with client.control(), CameraFeed(client.session, client.keys) as feed:
