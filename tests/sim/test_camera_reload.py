@@ -15,7 +15,7 @@ def test_a_look_applied_while_the_renderer_starts_reaches_the_camera(monkeypatch
     with SimArm(world="camera-reload", scene="latch_lock_1", pace="fast", seed=0) as arm:
         camera = SimCamera(world="camera-reload", rate_hz=15)
         start = SimCamera._start_worker
-        calls = []
+        calls: list[int] = []
 
         def start_then_reload(self: SimCamera) -> None:
             start(self)
