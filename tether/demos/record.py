@@ -43,9 +43,9 @@ DAEMON_ARGS = (
 )
 #: Wrist frames of an opening demonstration [Hz].
 CAMERA_HZ = "5"
-#: A grasp demonstration's wrist camera runs at 6 Hz: its 7-10 s approach gives about the
+#: A grasp demonstration's wrist camera runs at 8 Hz: its 5-8 s approach gives about the
 #: 50 images of the augmentation paper's demonstrations (Sec. IV).
-GRASP_CAMERA_HZ = "6"
+GRASP_CAMERA_HZ = "8"
 #: Recording goes on this long after the demonstrator is done [s of sim time].
 TAIL_S = 0.5
 #: The Franka Hand's grasp on a knob: any width it closes to within its 8 cm [m], at [N].
