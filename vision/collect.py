@@ -43,7 +43,7 @@ from vision.camera_feed import CameraFeed, CameraFrame, FrameError
 from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_poses
 from vision.dataset import DatasetWriter
 from vision.grasp_demo import GraspDemonstration
-from vision.labels import grasp_yaw_rad, project_box
+from vision.labels import Box, grasp_yaw_rad, project_box
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +94,21 @@ class CollectSummary:
             "wall_s": round(self.wall_s, 1),
             "device_s": round(self.device_s, 1),
         }
+
+
+def grasp_label(
+    demo: GraspDemonstration,
+    base_T_camera: NDArray[np.float64],
+    camera_matrix: NDArray[np.float64],
+    image_size_wh: tuple[int, int],
+) -> tuple[Box | None, float | None]:
+    """The demonstrated grasp as seen from ``base_T_camera``: its box and yaw, or (None,
+    None) where it is out of view (``vision.labels``)."""
+    grasp = demo.base_T_tcp_grasp
+    box = project_box(grasp, base_T_camera, camera_matrix, image_size_wh, demo.grasp_width_m)
+    if box is None:
+        return None, None
+    return box, grasp_yaw_rad(grasp, base_T_camera, camera_matrix)
 
 
 def target_tcp_pose(
@@ -305,13 +320,8 @@ class _Sweep:
         demo = self.demo
         base_T_camera = base_T_tcp @ demo.tcp_T_camera
         size = (frame.color.shape[1], frame.color.shape[0])
-        box = project_box(
-            demo.base_T_tcp_grasp, base_T_camera, frame.camera_matrix, size, demo.grasp_width_m
-        )
-        yaw = None
-        if box is not None:
-            yaw = grasp_yaw_rad(demo.base_T_tcp_grasp, base_T_camera, frame.camera_matrix)
-            self.summary.labelled += 1
+        box, yaw = grasp_label(demo, base_T_camera, frame.camera_matrix, size)
+        self.summary.labelled += box is not None
         self.writer.add(
             frame.color,
             frame.depth_m,

@@ -13,10 +13,10 @@ reads the simulator.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
@@ -26,10 +26,12 @@ from controller.protocol import Keys
 from controller.protocol.codec import pose_from_msg
 from controller.recording import RecordingError, read_messages, read_metadata
 from drivers.spatial import matrix_from_quat_xyzw
+from vision.camera_feed import FrameError, decode_color, decode_depth
 
 #: tf frame names of the daemon (docs/protocol.md, ``tf``).
 FLANGE, TCP, CAMERA_OPTICAL = "flange", "hand", "wrist_camera_optical"
 METADATA = "tether.demo"
+_Image = TypeVar("_Image", NDArray[np.uint8], NDArray[np.float32])
 
 
 @dataclass(frozen=True)
@@ -152,9 +154,9 @@ class _Reader:
                 self.size = (int(msg.width), int(msg.height))
         elif self.closing_ns is None:  # the approach: the frames before the fingers move
             if topic == self.color_topic:
-                self.colors.append((log_ns, _color(self.path, topic, msg)))
+                self.colors.append((log_ns, _decoded(self.path, topic, msg, decode_color)))
             else:
-                self.depths[log_ns] = _depth_m(self.path, topic, msg)
+                self.depths[log_ns] = _decoded(self.path, topic, msg, decode_depth)
 
 
 def load_grasp_demonstration(path: str | Path, robot: str = "panda") -> GraspDemonstration:
@@ -200,20 +202,9 @@ def _nearest(logged: NDArray[np.int64], log_ns: int) -> int:
     return left if abs(log_ns - logged[left]) <= abs(logged[right] - log_ns) else right
 
 
-def _color(path: Path, topic: str, msg: object) -> NDArray[np.uint8]:
-    w, h, data = msg.width, msg.height, msg.data  # type: ignore[attr-defined]
-    if msg.encoding != "rgb8" or len(data) != w * h * 3:  # type: ignore[attr-defined]
-        raise RecordingError(f"{path}: a {topic} frame is not {w}x{h} rgb8")
-    return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3).copy()
-
-
-def _depth_m(path: Path, topic: str, msg: object) -> NDArray[np.float32]:
-    w, h, data, encoding = msg.width, msg.height, msg.data, msg.encoding  # type: ignore[attr-defined]
-    if encoding == "16UC1" and len(data) == w * h * 2:
-        mm = np.frombuffer(data, dtype=np.uint16).reshape(h, w)
-        out = mm.astype(np.float32) / 1000.0
-        out[mm == 0] = np.nan
-        return out
-    if encoding == "32FC1" and len(data) == w * h * 4:
-        return np.frombuffer(data, dtype=np.float32).reshape(h, w).copy()
-    raise RecordingError(f"{path}: a {topic} frame is {encoding!r}, not {w}x{h} 16UC1 or 32FC1")
+def _decoded(path: Path, topic: str, msg: Any, decode: Callable[[Any], _Image]) -> _Image:
+    """``decode(msg)`` (the camera feed's own decoders), a bad frame named with its file."""
+    try:
+        return decode(msg)
+    except FrameError as exc:
+        raise RecordingError(f"{path}: a {topic} frame does not decode ({exc})") from None

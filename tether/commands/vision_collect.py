@@ -26,12 +26,11 @@ from tqdm import tqdm
 from controller.client import TetherClient
 from tether.commands.connection import add_tls_arguments, daemon_client
 from vision.camera_feed import CameraFeed
-from vision.collect import collect, move_spec
+from vision.collect import collect, grasp_label, move_spec
 from vision.cone import ConeSpec
 from vision.dataset import DatasetWriter, read_dataset
 from vision.figures import augmented_grid_figure, cone_figure
 from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
-from vision.labels import grasp_yaw_rad, project_box
 
 #: The collector's own sim daemon: fast pace, the camera at 15 Hz of device time, states at
 #: 100 Hz (the collector needs no more).
@@ -173,17 +172,10 @@ def label_demo_images(demo: GraspDemonstration, out: Path, overwrite: bool) -> d
     labelled = 0
     with DatasetWriter(out, manifest, overwrite=overwrite) as writer:
         for frame in demo.frames:
-            box = project_box(
-                demo.base_T_tcp_grasp,
-                frame.base_T_camera,
-                demo.camera_matrix,
-                demo.image_size_wh,
-                demo.grasp_width_m,
+            box, yaw = grasp_label(
+                demo, frame.base_T_camera, demo.camera_matrix, demo.image_size_wh
             )
-            yaw = None
-            if box is not None:
-                yaw = grasp_yaw_rad(demo.base_T_tcp_grasp, frame.base_T_camera, demo.camera_matrix)
-                labelled += 1
+            labelled += box is not None
             writer.add(
                 frame.color,
                 frame.depth_m,
