@@ -8,7 +8,6 @@ import signal
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from controller.client import TetherClient
@@ -35,11 +34,15 @@ def test_a_silent_camera_is_reported_and_the_loop_runs_on(
     renderer = _render_worker(daemon.pid)
     with CameraFeed(robot.session, robot.keys, silence_s=SILENCE_S) as feed:
         feed.frame(timeout_s=10.0)
+        # The reference: the sim clock's pace against the wall with the camera running, on
+        # this host under its present load (a loaded CI host keeps less than real time).
+        paced = _pace(robot, STOPPED_S)
         states = robot.subscribe_state(capacity=5000)
         events = robot.events()
         os.kill(renderer, signal.SIGSTOP)
         try:
             began = time.monotonic()
+            sim_began = robot.state().time_s
             late_frames = 0  # one rendered as it stopped may still come
             while time.monotonic() - began < STOPPED_S:
                 try:
@@ -47,6 +50,7 @@ def test_a_silent_camera_is_reported_and_the_loop_runs_on(
                     late_frames += time.monotonic() - began > 0.5
                 except CameraSilentError as exc:
                     assert "camera silent" in str(exc)
+            stopped = (robot.state().time_s - sim_began) / (time.monotonic() - began)
             status = feed.status()
             assert late_frames == 0 and status.silent, status
             assert status.silent_for_s > STOPPED_S - 1.0, status
@@ -55,13 +59,19 @@ def test_a_silent_camera_is_reported_and_the_loop_runs_on(
             os.kill(renderer, signal.SIGCONT)
         feed.frame(timeout_s=10.0)
         assert not feed.status().silent
-    # The loop went on: its sim clock kept pace with the wall (half of it is far above the
-    # 6 % it kept while a stopped renderer held the physics), in the same mode, no stop.
-    times = np.array([s.time_s for s in seen])
-    assert times[-1] - times[0] > 0.5 * STOPPED_S, (times[0], times[-1])
-    assert len(seen) > 0.5 * STOPPED_S * robot.info().state_rate_hz, len(seen)
+    # The loop went on: its sim clock kept at least half the pace it kept with the camera
+    # running (a stopped renderer that held the physics left it 6 %), in the same mode, no stop.
+    assert stopped > 0.5 * paced, (stopped, paced)
+    assert len(seen) > 0.5 * paced * STOPPED_S * robot.info().state_rate_hz, (len(seen), paced)
     assert {s.mode for s in seen} == {"hold"}
     stops = [e for e in events.drain() if e.kind in ("SAFETY_STOP", "WATCHDOG")]
     assert stops == []
     states.close()
     events.close()
+
+
+def _pace(robot: TetherClient, wall_s: float) -> float:
+    """Sim seconds per wall second over ``wall_s`` of wall time."""
+    began, sim_began = time.monotonic(), robot.state().time_s
+    time.sleep(wall_s)
+    return (robot.state().time_s - sim_began) / (time.monotonic() - began)

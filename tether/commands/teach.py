@@ -108,4 +108,4 @@ def _simulated(args: argparse.Namespace) -> int:
         raise ValueError("--scene: required with --teacher")
     if args.connect is not None:
         raise ValueError("--connect: the simulated teacher runs in a sim daemon of its own")
-    return run_record(args)
+    return run_record(argparse.Namespace(**vars(args), grasp=False))  # teaching is the opening
