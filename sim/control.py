@@ -67,4 +67,5 @@ class SimulationControl(ABC):
     def apply_appearance(self, options: AppearanceOptions) -> Look | None:
         """Rebuild the scene wearing the look ``options`` ask for (sim.appearance), or its
         own look, keeping the physics state; returns the look applied (None: its own). Nobody
-        may control the arm meanwhile."""
+        may control the arm meanwhile. Raises ValueError naming a knob asked of a scene
+        without a latch lock's knob."""

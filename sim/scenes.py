@@ -43,8 +43,8 @@ class Scene:
     """A scene before compilation: its spec, where the arm starts, and its mechanism hooks.
 
     ``mechanism`` and ``mechanism_spec`` are for experiments, oracles and the teacher.
-    ``look`` is the randomized look it wears (``sim.appearance``) and ``own_spec`` the spec
-    of its own look, to go back to; both None while it wears its own.
+    ``look`` is the randomized look it wears (``sim.appearance``) and ``own`` the scene as
+    loaded, in its own look and shape, to go back to; both None while it wears its own.
     """
 
     name: str
@@ -56,7 +56,7 @@ class Scene:
     mechanism: Mechanism | None = None
     mechanism_spec: MechanismSpec | None = None
     look: Look | None = None
-    own_spec: mujoco.MjSpec | None = None
+    own: Scene | None = None
 
 
 def scene_names() -> list[str]:
@@ -84,7 +84,11 @@ def load_scene(scene: str | Path = "empty", rig: RigConfig | None = None) -> Sce
     rig = rig or RigConfig()
     if name == "empty":
         return Scene(name, build_rig_spec(rig), rig)
-    mechanism_spec = load_spec(scene)
+    return build_scene(name, load_spec(scene), rig)
+
+
+def build_scene(name: str, mechanism_spec: MechanismSpec, rig: RigConfig) -> Scene:
+    """The scene ``name`` of the rig with ``mechanism_spec``'s mechanism (see ``load_scene``)."""
     mechanism = mechanism_spec.build()
     spec = build_rig_spec(rig)
     mechanism.attach(spec)

@@ -13,6 +13,10 @@ projected into that view (``vision.labels``), a box and the grasp's yaw in the i
 Taking the views in motion, rather than stopping at each, is what makes 2500 images a
 matter of minutes: the camera gives 15 of them per second of device time.
 
+Views the arm could only reach with a joint near its limit are left out before they are
+asked for (``Reach``: IK on Franka's DH table from the posture the collection started from,
+which every move and sweep pulls the arm's redundancy back to).
+
 Nothing here reads the simulator's ground truth. In sim the caller may pass
 ``change_appearance``, which asks the daemon's sim services for a new look of the scene
 (domain randomization) before every sweep of ``appearance_every`` images. A sweep the arm
@@ -38,8 +42,10 @@ from numpy.typing import NDArray
 
 from controller.client import ClientError, TetherClient
 from controller.streams import RobotState
+from drivers.panda.ik import solve_ik
+from drivers.panda.kinematics import flange_pose
 from drivers.spatial import quat_xyzw_from_matrix, rotation_error
-from vision.camera_feed import CameraFeed, CameraFrame, FrameError
+from vision.camera_feed import CameraFeed, CameraFrame, CameraSilentError, FrameError
 from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_poses
 from vision.dataset import DatasetWriter
 from vision.grasp_demo import GraspDemonstration
@@ -67,8 +73,16 @@ IMAGES_PER_WAYPOINT = 5
 MAX_STATE_GAP_S = 0.006
 #: Joint 7's range the views keep to [rad]: the Panda's ±2.897 less room for the tracking.
 WRIST_RANGE_RAD = 2.3
-#: A camera silent this long ends the collection [s] (CameraSilentError): a render
-#: process starved on a loaded host goes quiet for seconds, a pulled cable for good.
+#: A view is kept only where the arm reaches it with every joint this far inside its limits
+#: [rad] (IK from the collection's posture, which the sweeps pull the redundancy back to):
+#: tracking and the elbow's give took joint 6 0.13 rad past its IK solution in a sweep, and
+#: the safety stop trips 0.05 rad before the limit.
+LIMIT_ROOM_RAD = 0.35
+#: Half a turn about a camera's optical axis (z).
+_HALF_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])
+#: A camera silent this long ends the sweep [s] (CameraSilentError), counted as a failure:
+#: a render process starved on a loaded host goes quiet for seconds (the next look starts
+#: the sim's renderer anew), a pulled cable for good (``MAX_FAILED_SWEEPS`` then end it).
 FRAME_TIMEOUT_S = 15.0
 #: This many sweeps failing in a row ends a collection: the arm is stuck somewhere.
 MAX_FAILED_SWEEPS = 5
@@ -83,7 +97,16 @@ class CollectSummary:
     images: int = 0
     labelled: int = 0
     failed_sweeps: int = 0
+    #: Failures counted by kind (``_kind``), and the last one in full.
     failures: dict[str, int] = field(default_factory=dict)
+    last_failure: str = ""
+
+    def count_failure(self, reason: str) -> None:
+        log.info("failed: %s", reason)
+        kind = _kind(reason)
+        self.failures[kind] = self.failures.get(kind, 0) + 1
+        self.last_failure = reason
+
     appearance_changes: int = 0
     wall_s: float = 0.0
     device_s: float = 0.0
@@ -119,11 +142,15 @@ def target_tcp_pose(
     return out
 
 
-def move_spec(base_T_tcp: NDArray[np.float64]) -> dict[str, Any]:
-    """A ``move_to_pose`` skill to ``base_T_tcp``."""
+def move_spec(
+    base_T_tcp: NDArray[np.float64], posture_rad: NDArray[np.float64] | None = None
+) -> dict[str, Any]:
+    """A ``move_to_pose`` skill to ``base_T_tcp``, the arm's redundancy pulled toward
+    ``posture_rad`` (7,) if given."""
     return {
         "type": "move_to_pose",
         "timeout_s": MOVE_TIMEOUT_S,
+        **_posture(posture_rad),
         "params": {
             "position_m": base_T_tcp[:3, 3].tolist(),
             "quaternion_xyzw": list(quat_xyzw_from_matrix(base_T_tcp[:3, :3])),
@@ -156,14 +183,19 @@ def collect(
     cone = cone or ConeSpec()
     rng = np.random.default_rng(seed)
     axis = cone_axis(cone, demo.base_T_tcp_grasp, demo.base_T_camera_at_start)
-    # Twice the waypoints the images need: sweeps that end early leave some unvisited.
-    count = 2 * max(2, -(-images // IMAGES_PER_WAYPOINT))
+    # Three times the waypoints the images need: sweeps that end early skip some, and views
+    # out of reach are left out as each sweep is planned (so IK runs on the visited ones).
+    count = 3 * max(2, -(-images // IMAGES_PER_WAYPOINT))
     poses = sample_camera_poses(demo.base_T_tcp_grasp[:3, 3], axis, cone, count, rng)
     now = client.state(timeout_s=5.0)
+    reach = Reach(now.q.copy(), np.linalg.inv(flange_pose(now.q)) @ now.ee_pose, demo.tcp_T_camera)
     poses = within_wrist_range(poses, now.ee_pose, float(now.q[6]), demo.tcp_T_camera)
     here = now.ee_pose @ demo.tcp_T_camera
     off_axis = np.arccos(np.clip(-(poses[:, :3, 2] @ axis), -1.0, 1.0))
-    home = target_tcp_pose(poses[int(np.argmin(off_axis))], demo.tcp_T_camera)
+    centre = next((v for v in map(reach.view, poses[np.argsort(off_axis)]) if v is not None), None)
+    if centre is None:
+        raise CollectError(f"the arm reaches none of the cone's {count} views")
+    home = target_tcp_pose(centre, demo.tcp_T_camera)
     nearest = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - here[:3, 3], axis=1)))
     waypoints = [
         target_tcp_pose(poses[i], demo.tcp_T_camera) for i in order_for_travel(poses, start=nearest)
@@ -182,7 +214,7 @@ def collect(
         "randomization": {"appearance_every": appearance_every if change_appearance else 0},
     }
     with DatasetWriter(out, manifest, overwrite=overwrite) as writer:
-        sweep = _Sweep(client, feed, demo, writer, summary, progress, images)
+        sweep = _Sweep(client, feed, demo, writer, summary, progress, images, reach)
         failures_in_a_row = 0
         while summary.images < images and waypoints:
             legs, waypoints = waypoints[:per_sweep], waypoints[per_sweep - 1 :]
@@ -204,12 +236,17 @@ def collect(
             # centre, away from the joint limits, and on past the views near the failed one
             # (the travel order keeps neighbours together).
             waypoints = waypoints[per_sweep:]
-            reason = _move(client, home)
-            if reason or failures_in_a_row >= MAX_FAILED_SWEEPS:
+            # A way back that fails too is counted; the next sweep's move starts from there
+            # (the safety layer never blocks backing out of a limit).
+            if client.state(timeout_s=5.0).mode == "stopped":  # a stop the arm must recover from
+                client.set_mode("hold")
+            reason = _move(client, home, reach.posture_rad)
+            if reason:
+                summary.count_failure(f"way back {reason}")
+            if failures_in_a_row >= MAX_FAILED_SWEEPS:
                 raise CollectError(
-                    f"{failures_in_a_row} sweeps in a row failed ({summary.failures})"
-                    + (f", and the way back to the cone's centre too ({reason})" if reason else "")
-                    + f"; {summary.images} images kept in {out}"
+                    f"{failures_in_a_row} sweeps in a row failed ({summary.failures}; the"
+                    f" last: {summary.last_failure}); {summary.images} images kept in {out}"
                 )
     summary.wall_s = time.perf_counter() - began
     summary.device_s = client.state().time_s - device_began
@@ -227,11 +264,10 @@ def within_wrist_range(
     approach, so a view rolled by r from the present hand needs q7 + r, roughly; the
     gripper's π-symmetry makes the half-turned view the same view for a label (its yaw is
     π-periodic), so every yaw is still covered, within the wrist's reach."""
-    flip = np.diag([-1.0, -1.0, 1.0, 1.0])  # half a turn about the optical axis
     out = np.array(base_T_cameras, dtype=np.float64)
     reference = base_T_tcp_now[:3, :3]
     for i, camera in enumerate(out):
-        options = (camera, camera @ flip)
+        options = (camera, camera @ _HALF_TURN)
         q7 = [
             q7_now_rad + _turn_about_z(reference, (c @ np.linalg.inv(tcp_T_camera))[:3, :3])
             for c in options
@@ -246,8 +282,11 @@ def _turn_about_z(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return math.atan2(relative[1, 0] - relative[0, 1], relative[0, 0] + relative[1, 1])
 
 
-def sweep_spec(waypoints: list[NDArray[np.float64]]) -> dict[str, Any]:
-    """A ``track_trajectory`` through ``waypoints`` (TCP poses (4, 4)) at the sweep's pace."""
+def sweep_spec(
+    waypoints: list[NDArray[np.float64]], posture_rad: NDArray[np.float64] | None = None
+) -> dict[str, Any]:
+    """A ``track_trajectory`` through ``waypoints`` (TCP poses (4, 4)) at the sweep's pace,
+    the arm's redundancy pulled toward ``posture_rad`` (7,) if given."""
     times = [0.0]
     for a, b in itertools.pairwise(waypoints):
         length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
@@ -257,6 +296,7 @@ def sweep_spec(waypoints: list[NDArray[np.float64]]) -> dict[str, Any]:
     return {
         "type": "track_trajectory",
         "timeout_s": times[-1] + 30.0,
+        **_posture(posture_rad),
         "params": {
             "times_s": [round(t, 6) for t in times],
             "positions": [p[:3, 3].tolist() for p in waypoints],
@@ -264,6 +304,32 @@ def sweep_spec(waypoints: list[NDArray[np.float64]]) -> dict[str, Any]:
             "hold_s": 0.1,
         },
     }
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Which camera views the arm can take, by IK from the Panda's DH table.
+
+    ``posture_rad`` is the posture the collection started from (a natural one, far from the
+    limits): every move and sweep pulls the arm's redundancy back to it, or the elbow drifts
+    from sweep to sweep (each starts from where the last ended) until a wrist joint meets its
+    limit; the IK starts from it and is pulled to it the same way. ``flange_T_tcp`` and
+    ``tcp_T_camera`` (4, 4) place the TCP and the camera on the flange.
+    """
+
+    posture_rad: NDArray[np.float64]
+    flange_T_tcp: NDArray[np.float64]
+    tcp_T_camera: NDArray[np.float64]
+
+    def view(self, base_T_camera: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """``base_T_camera`` (4, 4) if the arm reaches it with ``LIMIT_ROOM_RAD`` to spare,
+        else the same view turned half a turn about its optical axis (the same label) if
+        that is reached, else None."""
+        for view in (base_T_camera, base_T_camera @ _HALF_TURN):
+            target = view @ np.linalg.inv(self.tcp_T_camera)
+            if solve_ik(target, self.posture_rad, self.flange_T_tcp, LIMIT_ROOM_RAD) is not None:
+                return view
+        return None
 
 
 @dataclass
@@ -277,6 +343,7 @@ class _Sweep:
     summary: CollectSummary
     progress: Callable[[int, int], None] | None
     images: int
+    reach: Reach
 
     def run(self, waypoints: list[NDArray[np.float64]], quota: int, appearance_seed: int) -> None:
         # The wrist's range from where the arm is now: the estimate is good near the hand.
@@ -285,13 +352,19 @@ class _Sweep:
         cameras = within_wrist_range(
             np.array([w @ hand_eye for w in waypoints]), now.ee_pose, float(now.q[6]), hand_eye
         )
-        waypoints = [target_tcp_pose(c, hand_eye) for c in cameras]
-        reason = _move(self.client, waypoints[0])
+        waypoints = [
+            target_tcp_pose(c, hand_eye) for c in map(self.reach.view, cameras) if c is not None
+        ]
+        if len(waypoints) < 2:
+            self._failed("no two views of the sweep within reach")
+            return
+        posture = self.reach.posture_rad
+        reason = _move(self.client, waypoints[0], posture)
         if reason:
             self._failed(f"start {reason}")
             return
         with self.client.subscribe_state(capacity=20_000) as states:
-            skill_id = self.client.start_skill(sweep_spec(waypoints))
+            skill_id = self.client.start_skill(sweep_spec(waypoints, posture))
             started_s = self.client.state(timeout_s=5.0).time_s
             history = _StateHistory()
             while self.summary.images < quota:
@@ -299,6 +372,10 @@ class _Sweep:
                     frame = self.feed.frame(timeout_s=FRAME_TIMEOUT_S)
                 except FrameError:
                     continue
+                except CameraSilentError as exc:  # the next look restarts a sim's renderer
+                    self._abort(skill_id)
+                    self._failed(str(exc))
+                    return
                 history.extend(states.drain())
                 status = self.client.skill_status(skill_id)
                 if frame.stamp_ns * 1e-9 < started_s:
@@ -308,13 +385,16 @@ class _Sweep:
                     self._label(frame, pose, appearance_seed)
                 if status.status != "running":
                     if not status.ok:
-                        self._failed(_kind(status.message or status.status))
+                        self._failed(status.message or status.status)
                     break
             else:
-                try:
-                    self.client.abort_skill(skill_id)
-                except ClientError:
-                    pass  # it ended meanwhile
+                self._abort(skill_id)
+
+    def _abort(self, skill_id: str) -> None:
+        try:
+            self.client.abort_skill(skill_id)
+        except ClientError:
+            pass  # it ended meanwhile
 
     def _label(self, frame: CameraFrame, base_T_tcp: NDArray[np.float64], seed: int) -> None:
         demo = self.demo
@@ -337,9 +417,8 @@ class _Sweep:
             self.progress(self.summary.images, self.images)
 
     def _failed(self, reason: str) -> None:
-        log.info("sweep failed: %s", reason)
         self.summary.failed_sweeps += 1
-        self.summary.failures[reason] = self.summary.failures.get(reason, 0) + 1
+        self.summary.count_failure(reason)
 
 
 class _StateHistory:
@@ -363,13 +442,20 @@ class _StateHistory:
         return self.poses[i] if abs(times[i] - time_s) <= MAX_STATE_GAP_S else None
 
 
-def _move(client: TetherClient, base_T_tcp: NDArray[np.float64]) -> str:
+def _posture(posture_rad: NDArray[np.float64] | None) -> dict[str, list[float]]:
+    return {} if posture_rad is None else {"posture_rad": [float(q) for q in posture_rad]}
+
+
+def _move(
+    client: TetherClient, base_T_tcp: NDArray[np.float64], posture_rad: NDArray[np.float64]
+) -> str:
     """Take the arm to ``base_T_tcp``; "" when it got there, else why not."""
+    spec = move_spec(base_T_tcp, posture_rad)
     try:
-        result = client.run_skill(move_spec(base_T_tcp), timeout_s=MOVE_TIMEOUT_S, check=False)
+        result = client.run_skill(spec, timeout_s=MOVE_TIMEOUT_S, check=False)
     except ClientError as exc:
         return f"{type(exc).__name__}: {exc}"
-    return "" if result.ok else _kind(result.message or result.status)
+    return "" if result.ok else result.message or result.status
 
 
 def _kind(message: str) -> str:

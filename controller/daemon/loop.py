@@ -720,9 +720,10 @@ class ControlLoop:
             raise LoopError("no state yet; try again")
         if self._ft_stale:
             raise LoopError(f"{FT_SILENT}: the force limit is blind; not moving", "force_torque")
+        posture = self._q_nominal if plan.posture_rad is None else self._posture(plan)
         first = self._skill_input(tick, 0.0)
         self.runner.start(plan, first, self._limits, tick.state.time_s)
-        self._executor = CommandExecutor(tick.state.ee_pose, self._q_nominal, self.arm.limits)
+        self._executor = CommandExecutor(tick.state.ee_pose, posture, self.arm.limits)
         self._skill_force_over = 0
         self._set_mode(Mode.SKILL, f"skill {plan.id}", None)
         self.events.publish(
@@ -732,6 +733,20 @@ class ControlLoop:
             {"id": plan.id, "type": plan.type_name, "spec": dict(plan.spec)},
         )
         return {"id": plan.id, "type": plan.type_name}
+
+    def _posture(self, plan: SkillPlan) -> NDArray[np.float64]:
+        """The skill's own null-space posture, checked against this arm's joint limits."""
+        posture = np.array(plan.posture_rad, dtype=np.float64)
+        lo, hi = self.arm.limits.q_min_rad, self.arm.limits.q_max_rad
+        outside = np.flatnonzero((posture < lo) | (posture > hi))
+        if outside.size:
+            j = int(outside[0])
+            raise LoopError(
+                f"joint {j + 1} at {posture[j]:.3f} rad is outside its limits "
+                f"[{lo[j]:.3f}, {hi[j]:.3f}]",
+                "posture_rad",
+            )
+        return posture
 
     def abort_skill(self, skill_id: str | None) -> dict[str, Any]:
         plan = self.runner.plan

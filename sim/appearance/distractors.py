@@ -47,7 +47,7 @@ def keep_out(scene: Scene) -> KeepOut:
     mechanism = scene.mechanism
     if mechanism is None:
         return KeepOut((), None, EMPTY_TARGET_XY_M)
-    model = (scene.own_spec or scene.spec).copy().compile()
+    model = (scene.own or scene).spec.copy().compile()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     circles = []

@@ -9,15 +9,18 @@ D435's noise from half to twice its model.
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 
 import numpy as np
 
 from sim.appearance.distractors import KeepOut, draw_distractors, keep_out
+from sim.appearance.knob import DIAMETER_RANGE_M, MAX_SHIFT_M, RADIUS_RANGE_M, has_knob
 from sim.appearance.look import (
     AppearanceOptions,
     Background,
     CameraNoise,
+    KnobShape,
     Light,
     Lighting,
     Look,
@@ -42,6 +45,10 @@ def draw_look(options: AppearanceOptions, zone: KeepOut) -> Look:
         return np.random.default_rng([options.seed, zlib.crc32(stream.encode())])
 
     table = _surface(rng("table"), uniform=True) if "table" in parts else None
+    knob = _knob(rng("knob")) if "knob" in parts else None
+    if knob is not None:  # the lock moves by up to this much: its distractors stay as far
+        circles = tuple((x, y, r + MAX_SHIFT_M) for x, y, r in zone.circles)
+        zone = dataclasses.replace(zone, circles=circles)
     return Look(
         seed=options.seed,
         table=table[0] if table else None,
@@ -51,12 +58,25 @@ def draw_look(options: AppearanceOptions, zone: KeepOut) -> Look:
         lighting=_lighting(rng("lighting"), zone.center_xy_m) if "lighting" in parts else None,
         camera=_camera(rng("camera")) if "camera" in parts else None,
         distractors=draw_distractors(rng("distractors"), options.distractors, zone),
+        knob=knob,
     )
 
 
 def look_for(scene: Scene, options: AppearanceOptions) -> Look | None:
-    """The look ``options`` ask of ``scene``; None for its own."""
-    return draw_look(options, keep_out(scene)) if options.randomize else None
+    """The look ``options`` ask of ``scene``; None for its own. Raises ValueError if the
+    ``knob`` part is asked of a scene without a latch lock's knob."""
+    if not options.randomize:
+        return None
+    if "knob" in options.parts and not has_knob(scene.own or scene):
+        raise ValueError(f"knob: scene {scene.name!r} has no latch lock knob to reshape")
+    return draw_look(options, keep_out(scene))
+
+
+def _knob(rng: np.random.Generator) -> KnobShape:
+    return KnobShape(
+        radius_m=float(rng.uniform(*RADIUS_RANGE_M)),
+        diameter_m=float(rng.uniform(*DIAMETER_RANGE_M)),
+    )
 
 
 def _colour(rng: np.random.Generator, lo: float = 0.08, hi: float = 0.92) -> Rgb:

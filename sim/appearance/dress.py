@@ -3,7 +3,9 @@
 Only what the camera sees changes: materials and colours of the table, the floor and the
 mechanism's parts, visual-only walls and sky, the lights, plus the distractors, which are
 bodies of their own with free joints and contacts. The mechanism's joints, walls, pairs and
-masses are its own spec's, untouched. Without a look the scene's own spec comes back.
+masses are its own spec's, untouched, unless the look draws its knob (``sim.appearance.knob``:
+the lock rebuilt with that knob, its grasp where it was). Without a look the scene as loaded
+comes back.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import hashlib
 import mujoco
 import numpy as np
 
+from sim.appearance.knob import with_knob
 from sim.appearance.look import Background, Distractor, Lighting, Look, MechanismLook
 from sim.appearance.textures import add_material
 from sim.rig.names import RigNames
@@ -31,11 +34,13 @@ _WALL_HEIGHT_M = 3.0
 
 
 def dress(scene: Scene, look: Look | None) -> Scene:
-    """``scene`` wearing ``look`` (None: its own look)."""
-    own = scene.own_spec or scene.spec
+    """``scene`` wearing ``look`` (None: its own look). Raises ValueError naming a knob its
+    lock cannot take."""
+    own = scene.own or scene
     if look is None:
-        return dataclasses.replace(scene, spec=own, look=None, own_spec=None)
-    spec = own.copy()
+        return own
+    shaped = own if look.knob is None else with_knob(own, look.knob)
+    spec = shaped.spec.copy()
     if look.table is not None and look.table_rgb is not None:
         table = spec.geom(RigNames.TABLE)
         table.material = add_material(spec, "look/table", look.table)
@@ -44,10 +49,10 @@ def dress(scene: Scene, look: Look | None) -> Scene:
         _dress_background(spec, look.background)
     if look.lighting is not None:
         _dress_lighting(spec, look.lighting)
-    if look.mechanism is not None and scene.mechanism is not None:
-        _dress_mechanism(spec, scene, look.mechanism)
+    if look.mechanism is not None and shaped.mechanism is not None:
+        _dress_mechanism(spec, shaped, look.mechanism)
     _add_distractors(spec, look.distractors)
-    return dataclasses.replace(scene, spec=spec, look=look, own_spec=own)
+    return dataclasses.replace(shaped, spec=spec, look=look, own=own)
 
 
 def _dress_background(spec: mujoco.MjSpec, bg: Background) -> None:

@@ -2,7 +2,9 @@
 
 A ``Look`` is a plain value: everything the scene's build needs to wear it (surfaces,
 lights, distractor objects, the camera's noise), drawn from a seed by ``sim.appearance.draw``.
-None of it touches the mechanism's physics; distractors are bodies of their own.
+None of it touches the mechanism's physics (distractors are bodies of their own), except the
+``knob`` part, asked for by name only: the mechanism rebuilt with another knob, moved on the
+table so that its grasp stays where it was (``sim.appearance.knob``).
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from drivers.schema import Flag, Model, WholeNumber
 from sim.appearance.textures import Finish
 from sim.render import COLOR_NOISE_STD
 
-Part = Literal["table", "mechanism", "background", "lighting", "camera"]
+Part = Literal["table", "mechanism", "background", "lighting", "camera", "knob"]
 PARTS: tuple[Part, ...] = get_args(Part)
+#: What a look randomizes unless told otherwise: how things look, not the knob's shape.
+LOOK_PARTS: tuple[Part, ...] = ("table", "mechanism", "background", "lighting", "camera")
 #: At most this many distractor objects on the table.
 MAX_DISTRACTORS = 8
 MAX_SEED = 2**63 - 1
@@ -34,7 +38,7 @@ class AppearanceOptions(Model):
     seed: Annotated[WholeNumber, Field(ge=0, le=MAX_SEED)] = 0
     randomize: Flag = True
     distractors: Annotated[WholeNumber, Field(ge=0, le=MAX_DISTRACTORS)] = 0
-    parts: tuple[Part, ...] = PARTS
+    parts: tuple[Part, ...] = LOOK_PARTS
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,15 @@ class MechanismLook:
     body_finish: Finish
     moving_rgb: Rgb
     knob_gain: float
+
+
+@dataclass(frozen=True)
+class KnobShape:
+    """Another knob for a latch lock: its lever (bolt axis to the grasp) and its thickness
+    [m], the spec's ``knob_radius_m`` and ``knob_diameter_m``."""
+
+    radius_m: float
+    diameter_m: float
 
 
 @dataclass(frozen=True)
@@ -136,6 +149,7 @@ class Look:
     lighting: Lighting | None = None
     camera: CameraNoise | None = None
     distractors: tuple[Distractor, ...] = ()
+    knob: KnobShape | None = None
 
     @property
     def parts(self) -> tuple[Part, ...]:
@@ -145,6 +159,7 @@ class Look:
             "background": self.background,
             "lighting": self.lighting,
             "camera": self.camera,
+            "knob": self.knob,
         }
         return tuple(p for p in PARTS if present[p] is not None)
 
@@ -176,6 +191,9 @@ class Look:
                 f"colour noise {self.camera.color_std:.1f} levels,"
                 f" depth noise x{self.camera.depth_scale:.2f}"
             )
+        if self.knob is not None:
+            k = self.knob
+            out["knob"] = f"lever {1e3 * k.radius_m:.0f} mm, {1e3 * k.diameter_m:.0f} mm thick"
         if self.distractors:
             out["distractors"] = ", ".join(
                 f"{d.shape} at ({d.xy_m[0]:.2f}, {d.xy_m[1]:.2f}) m" for d in self.distractors

@@ -279,6 +279,8 @@ class _SimServices:
                 arm.stop_control()
             try:
                 look = sim.apply_appearance(options)
+            except ValueError as exc:  # a knob asked of a scene without one
+                raise RequestError("parts", str(exc)) from None
             finally:
                 if loop.mode is not Mode.STOPPED:
                     arm.start_control(ControlMode.TORQUE)

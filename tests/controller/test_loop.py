@@ -290,3 +290,38 @@ def test_a_silent_ft_sensor_holds_a_moving_arm_and_refuses_motion_until_it_resum
         assert harness.mode is Mode.TWIST
     finally:
         arm.close()
+
+
+def test_a_skill_s_own_posture_steers_the_arm_s_redundancy_and_not_the_hand(sim: Harness) -> None:
+    sim.step(5)
+    start = sim.last_state()
+    posture = np.array(start.q)
+    posture[2] += 0.4  # the elbow swung
+    spec = {"type": "hold_at_pose", "posture_rad": posture.tolist(), "timeout_s": 2.0}
+    sim.loop.start_skill(build_skill(spec))
+    sim.step(1500)
+    now = sim.last_state()
+    # Toward it along the self-motion (which cannot reach it: it holds another hand pose).
+    assert now.q[2] - start.q[2] > 0.05
+    assert np.linalg.norm(np.array(now.q) - posture) < 0.4 - 0.03
+    assert np.linalg.norm(now.position_m - start.position_m) < 0.003  # the hand held still
+    # Without one, the arm keeps the posture it settled in.
+    sim.loop.abort_skill(None)
+    settled = np.array(sim.last_state().q)
+    sim.loop.start_skill(build_skill({"type": "hold_at_pose", "timeout_s": 2.0}))
+    sim.step(1500)
+    assert np.linalg.norm(np.array(sim.last_state().q) - settled) > 0.1  # back toward the start
+
+
+def test_a_posture_outside_the_joint_limits_or_of_six_joints_is_refused_naming_it(
+    sim: Harness,
+) -> None:
+    sim.step(5)
+    q = list(sim.last_state().q)
+    with pytest.raises(LoopError) as outside:
+        sim.loop.start_skill(build_skill({"type": "hold_at_pose", "posture_rad": [4.0, *q[1:]]}))
+    assert outside.value.field == "posture_rad" and "joint 1 at 4.000 rad" in str(outside.value)
+    with pytest.raises(SkillSpecError) as short:
+        build_skill({"type": "hold_at_pose", "posture_rad": q[:6]})
+    assert short.value.field.startswith("posture_rad")
+    assert sim.mode is Mode.HOLD

@@ -49,6 +49,9 @@ def test_a_bad_appearance_request_is_refused_naming_the_field(
     with pytest.raises(RequestRejectedError) as bad_part:
         sim.appearance(seed=1, parts=["sky"])
     assert bad_part.value.field.startswith("parts")
+    with pytest.raises(RequestRejectedError) as no_knob:  # the empty scene has no lock
+        sim.appearance(seed=1, parts=["knob"])
+    assert no_knob.value.field == "parts" and "knob" in str(no_knob.value)
     with pytest.raises(RequestRejectedError) as bad_seed:
         sim.appearance(seed=-1)
     assert bad_seed.value.field == "seed"

@@ -75,9 +75,9 @@ def test_a_part_s_draw_does_not_depend_on_the_other_parts(lock: Scene) -> None:
 def test_no_randomize_brings_the_scene_s_own_look_back(lock: Scene) -> None:
     own = _compiled(lock)
     dressed = dress(lock, _look(lock, 11, 5))
-    assert dressed.own_spec is lock.spec
+    assert dressed.own is lock
     back = dress(dressed, None)
-    assert back.look is None and back.own_spec is None
+    assert back is lock and back.look is None and back.own is None
     restored = _compiled(back)
     for field in ("geom_rgba", "geom_matid", "light_diffuse", "light_dir", "body_mass"):
         assert np.array_equal(getattr(own, field), getattr(restored, field)), field
@@ -87,6 +87,43 @@ def test_no_randomize_brings_the_scene_s_own_look_back(lock: Scene) -> None:
         own.nq,
         own.ntex,
     )
+
+
+def _grasp_and_knob(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grasp site's pose (position, rotation) and the knob's size, the lock closed."""
+    model = _compiled(scene)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    assert scene.mechanism is not None
+    site = model.site(scene.mechanism.full(scene.mechanism.grasp_site)).id
+    knob = model.geom(scene.mechanism.full("knob")).id
+    return data.site_xpos[site].copy(), data.site_xmat[site].copy(), model.geom_size[knob].copy()
+
+
+def test_a_drawn_knob_reshapes_the_lock_around_the_grasp_it_had(lock: Scene) -> None:
+    """The images stay labelled by the demonstrated grasp: it is where it was, to the
+    micrometre, while the lever, the knob's thickness and the lock's place change."""
+    position, rotation, size = _grasp_and_knob(lock)
+    assert _look(lock, 4).knob is None  # only asked for by name
+    for seed in range(3):
+        options = AppearanceOptions(seed=seed, parts=("knob", "mechanism"), distractors=2)
+        look = look_for(lock, options)
+        assert look is not None and look.knob is not None and "knob" in look.summary()
+        shaped = dress(lock, look)
+        moved_position, moved_rotation, moved_size = _grasp_and_knob(shaped)
+        assert np.abs(moved_position - position).max() < 1e-6, seed
+        assert np.abs(moved_rotation - rotation).max() < 1e-9, seed
+        assert np.abs(moved_size[:2] - size[:2]).max() > 1e-3, seed  # another knob
+        assert shaped.mechanism_spec is not None and lock.mechanism_spec is not None
+        assert shaped.mechanism_spec.params.pose != lock.mechanism_spec.params.pose
+        assert shaped.name == lock.name and shaped.own is lock
+        assert dress(shaped, None) is lock
+
+
+def test_a_knob_is_refused_naming_it_on_a_scene_without_one() -> None:
+    drawer = load_scene("drawer_handle_1")
+    with pytest.raises(ValueError, match="knob: scene 'drawer_handle_1'"):
+        look_for(drawer, AppearanceOptions(seed=1, parts=("knob",)))
 
 
 def _mechanism_physics(model: mujoco.MjModel, prefix: str) -> dict[str, np.ndarray]:

@@ -4,19 +4,27 @@ the state of its exposure."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from controller.client import SkillResult
 from controller.streams import RobotState
+from drivers.panda.kinematics import flange_pose
 from drivers.spatial import so3_exp
+from vision.camera_feed import CameraSilentError
 from vision.collect import (
+    LIMIT_ROOM_RAD,
     MAX_STATE_GAP_S,
     MIN_LEG_S,
     SWEEP_ANGULAR_SPEED_RAD_PER_S,
     SWEEP_SPEED_M_PER_S,
     WRIST_RANGE_RAD,
+    CollectSummary,
+    Reach,
     _StateHistory,
+    _Sweep,
     _turn_about_z,
     sweep_spec,
     within_wrist_range,
@@ -90,3 +98,77 @@ def test_a_frame_is_paired_with_the_state_nearest_its_exposure_or_none() -> None
     assert pose is not None and pose[0, 3] == pytest.approx(0.50)
     assert history.at(1.0 + 2 * MAX_STATE_GAP_S) is None  # after the last state: no pose
     assert _StateHistory().at(0.5) is None
+
+
+def test_views_are_kept_where_the_arm_reaches_them_with_room_at_every_joint() -> None:
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    flange_T_tcp = _pose((0.0, 0.0, 0.1034), (0.0, 0.0, -np.pi / 4))
+    tcp_T_camera = _pose((0.065, 0.0, -0.08), (0.0, 0.0, 0.0))
+    reach = Reach(ready, flange_T_tcp, tcp_T_camera)
+    here = flange_pose(ready) @ flange_T_tcp @ tcp_T_camera
+    far = here.copy()
+    far[:3, 3] += (1.0, 0.0, 0.0)  # beyond the arm's 0.855 m
+    assert reach.view(here) is here
+    assert reach.view(far) is None
+    # Joint 6 within the room of its upper limit: not that view as it is.
+    bent = ready.copy()
+    bent[5] = 3.7525 - 0.5 * LIMIT_ROOM_RAD
+    view = reach.view(flange_pose(bent) @ flange_T_tcp @ tcp_T_camera)
+    assert view is None or not np.allclose(view, flange_pose(bent) @ flange_T_tcp @ tcp_T_camera)
+
+
+class _Stream:
+    def __enter__(self) -> _Stream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def drain(self) -> list[RobotState]:
+        return []
+
+
+class _Robot:
+    """Just enough of a TetherClient for one sweep: moves arrive, skills start."""
+
+    def __init__(self) -> None:
+        self.aborted: list[str] = []
+        self.started: list[dict[str, object]] = []
+
+    def state(self, timeout_s: float = 1.0) -> RobotState:
+        return _state(1.0, 0.3)
+
+    def run_skill(self, spec: dict[str, object], **_: object) -> SkillResult:
+        self.started.append(spec)
+        return SkillResult("m", "move_to_pose", "done", "", {}, 0.0, 1.0)
+
+    def subscribe_state(self, capacity: int = 0) -> _Stream:
+        return _Stream()
+
+    def start_skill(self, spec: dict[str, object]) -> str:
+        self.started.append(spec)
+        return "sweep"
+
+    def abort_skill(self, skill_id: str) -> None:
+        self.aborted.append(skill_id)
+
+
+class _SilentFeed:
+    def frame(self, timeout_s: float) -> None:
+        raise CameraSilentError(f"camera silent: no frame for {timeout_s} s")
+
+
+def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
+    robot = _Robot()
+    summary = CollectSummary()
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    reach = Reach(ready, _pose((0.0, 0.0, 0.1034), (0.0, 0.0, 0.0)), np.eye(4))
+    demo = SimpleNamespace(tcp_T_camera=np.eye(4))
+    hand = flange_pose(ready) @ reach.flange_T_tcp
+    waypoints = [hand, hand @ _pose((0.0, 0.02, 0.0), (0.0, 0.0, 0.0))]
+    sweep = _Sweep(robot, _SilentFeed(), demo, None, summary, None, 10, reach)  # type: ignore[arg-type]
+    sweep.run(waypoints, quota=10, appearance_seed=0)
+    assert robot.aborted == ["sweep"]  # the arm is not left sweeping blind
+    assert summary.failed_sweeps == 1 and summary.images == 0
+    assert "camera silent" in summary.last_failure
+    assert all(s.get("posture_rad") == ready.tolist() for s in robot.started)

@@ -59,8 +59,9 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
         nargs="+",
         default=[],
         metavar="PART",
-        help="with --randomize, only these (table, mechanism, background, lighting, camera; "
-        "default all): leave mechanism out to keep its own look",
+        help="with --randomize, only these (table, mechanism, background, lighting, camera, "
+        "knob; default all but knob): leave mechanism out to keep its own look; knob draws a "
+        "latch lock's lever and thickness, the lock moved so the demonstrated grasp holds",
     )
     collect_cmd.add_argument(
         "--appearance-every", type=int, default=100, help="images per sweep, and per look"

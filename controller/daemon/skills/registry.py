@@ -25,6 +25,7 @@ from typing import Annotated, Any, ClassVar, cast
 from pydantic import Field
 
 from controller.daemon.skills.base import Skill, SkillSpecError
+from controller.daemon.skills.params import vector
 from drivers.schema import Finite, Model, Text, limits, validate
 
 BUILTIN_SKILLS: dict[str, str] = {
@@ -95,6 +96,10 @@ class SkillDescription(Model):
     id: Annotated[Text, Field(pattern=r"^[A-Za-z0-9_.:-]{1,64}$")] | None = None
     timeout_s: Annotated[Finite, limits(0.001, MAX_TIMEOUT_S, "s")] = DEFAULT_TIMEOUT_S
     max_force_n: Annotated[Finite, limits(0.0, 1e4, "N")] | None = None
+    #: The posture the arm's redundancy is pulled toward while the skill runs (the null-space
+    #: spring of eq. 5; inside the arm's joint limits); None: the posture the loop last
+    #: settled from (its start, a recovery, a reset of the world).
+    posture_rad: Annotated[list[Finite], vector(7, "rad")] | None = None
     params: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -117,6 +122,7 @@ class SkillPlan:
     timeout_s: float
     max_force_n: float | None
     spec: Mapping[str, Any]
+    posture_rad: tuple[float, ...] | None = None
 
 
 def build_skill(spec: object) -> SkillPlan:
@@ -124,8 +130,15 @@ def build_skill(spec: object) -> SkillPlan:
     doc = validate(SkillDescription, spec, SkillSpecError, name="skill")
     skill = _build(doc.type, doc.params, depth=0)
     skill_id = doc.id or f"{doc.type}-{next(_counter)}"
+    posture = None if doc.posture_rad is None else tuple(doc.posture_rad)
     return SkillPlan(
-        skill_id, doc.type, skill, doc.timeout_s, doc.max_force_n, cast(Mapping[str, Any], spec)
+        skill_id,
+        doc.type,
+        skill,
+        doc.timeout_s,
+        doc.max_force_n,
+        cast(Mapping[str, Any], spec),
+        posture,
     )
 
 
