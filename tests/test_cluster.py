@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -34,20 +35,32 @@ RAY = str(Path(sys.executable).parent / "ray")
 
 @pytest.fixture(scope="module")
 def head(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    """A Ray head of this host, 2 CPUs; its address."""
+    """A Ray head of this host, 2 CPUs; its address. Ray 2.61 starts a head only with an
+    authentication token, which its clients then need too: one of the test's own, in a
+    file that RAY_AUTH_TOKEN_PATH names to both (as the README's set-up has every host
+    share one)."""
     port = free_endpoint().rsplit(":", 1)[1]
+    token = tmp_path_factory.mktemp("ray") / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.setenv("RAY_AUTH_TOKEN_PATH", str(token))
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    subprocess.run(
+    started = subprocess.run(
         [
             *(RAY, "start", "--head", "--port", port, "--num-cpus", "2"),
             "--include-dashboard=false",
             "--disable-usage-stats",
         ],
-        check=True,
+        check=False,
         capture_output=True,
+        text=True,
         env=env,
         timeout=120,
     )
+    if started.returncode != 0:
+        monkeypatch.undo()
+        pytest.fail(f"ray start --head: exit {started.returncode}: {started.stderr[-2000:]}")
     address = f"127.0.0.1:{port}"  # Ray finds the head through the host's own address
     try:
         yield address
@@ -57,6 +70,7 @@ def head(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         subprocess.run(
             [RAY, "stop", "--force"], check=False, capture_output=True, env=env, timeout=120
         )
+        monkeypatch.undo()
 
 
 def test_a_shipment_unpacks_files_of_one_name_from_two_folders_apart(tmp_path: Path) -> None:
