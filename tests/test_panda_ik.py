@@ -41,3 +41,16 @@ def test_a_pose_out_of_reach_or_needing_a_joint_past_the_margin_is_none() -> Non
     target = flange_pose(q)
     assert solve_ik(target, q, margin_rad=0.1) is not None
     assert solve_ik(target, q, margin_rad=0.3) is None
+
+
+def test_the_redundancy_is_pulled_to_the_posture_not_the_seed() -> None:
+    # One flange pose, solved from one seed off it, pulled to two postures a turn of joint 3
+    # apart: reached either way, each solution nearer its own posture in that joint.
+    target = flange_pose(READY_Q)
+    seed = READY_Q + np.array([0.3, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0])
+    turned = READY_Q + np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0])
+    to_ready = solve_ik(target, seed, posture=READY_Q)
+    to_turned = solve_ik(target, seed, posture=turned)
+    assert to_ready is not None and to_turned is not None
+    assert np.allclose(flange_pose(to_turned)[:3, 3], target[:3, 3], atol=2e-4)
+    assert to_turned[2] > to_ready[2] + 0.01

@@ -14,8 +14,9 @@ Taking the views in motion, rather than stopping at each, is what makes 2500 ima
 matter of minutes: the camera gives 15 of them per second of device time.
 
 Views the arm could only reach with a joint near its limit are left out before they are
-asked for (``Reach``: IK on Franka's DH table from the posture the collection started from,
-which every move and sweep pulls the arm's redundancy back to).
+asked for (``Reach``: IK on Franka's DH table, each view of a sweep solved from the one before
+it and halfway between, pulled to the posture the collection started from, which every move
+and sweep pulls the arm's redundancy back to).
 
 Nothing here reads the simulator's ground truth. In sim the caller may pass
 ``change_appearance``, which asks the daemon's sim services for a new look of the scene
@@ -44,7 +45,7 @@ from controller.client import ClientError, TetherClient
 from controller.streams import RobotState
 from drivers.panda.ik import solve_ik
 from drivers.panda.kinematics import flange_pose
-from drivers.spatial import quat_xyzw_from_matrix, rotation_error
+from drivers.spatial import quat_xyzw_from_matrix, rotation_error, so3_exp, so3_log
 from vision.camera_feed import CameraFeed, CameraFrame, CameraSilentError, FrameError
 from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_poses
 from vision.dataset import DatasetWriter
@@ -80,6 +81,12 @@ WRIST_RANGE_RAD = 2.3
 LIMIT_ROOM_RAD = 0.35
 #: Half a turn about a camera's optical axis (z).
 _HALF_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])
+#: Largest joint step between the poses of a way from one posture to another [rad], and
+#: the pace along it (as ``sweep_spec``'s: [m/s], [rad/s], shortest leg [s]); the shortest
+#: leg keeps every joint under 0.6 rad/s, as near the wrist's singularity a small turn of
+#: the hand is a fast one of joint 5 (a 0.1 s leg tripped its velocity limit).
+PATH_STEP_RAD = 0.15
+TRAVEL_PACE = (0.2, 1.0, PATH_STEP_RAD / 0.6)
 #: A camera silent this long ends the sweep [s] (CameraSilentError), counted as a failure:
 #: a render process starved on a loaded host goes quiet for seconds (the next look starts
 #: the sim's renderer anew), a pulled cable for good (``MAX_FAILED_SWEEPS`` then end it).
@@ -195,7 +202,8 @@ def collect(
     centre = next((v for v in map(reach.view, poses[np.argsort(off_axis)]) if v is not None), None)
     if centre is None:
         raise CollectError(f"the arm reaches none of the cone's {count} views")
-    home = target_tcp_pose(centre, demo.tcp_T_camera)
+    home_q = reach.joints(centre, reach.posture_rad)
+    assert home_q is not None  # reach.view found it so
     nearest = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - here[:3, 3], axis=1)))
     waypoints = [
         target_tcp_pose(poses[i], demo.tcp_T_camera) for i in order_for_travel(poses, start=nearest)
@@ -236,13 +244,7 @@ def collect(
             # centre, away from the joint limits, and on past the views near the failed one
             # (the travel order keeps neighbours together).
             waypoints = waypoints[per_sweep:]
-            # A way back that fails too is counted; the next sweep's move starts from there
-            # (the safety layer never blocks backing out of a limit).
-            if client.state(timeout_s=5.0).mode == "stopped":  # a stop the arm must recover from
-                client.set_mode("hold")
-            reason = _move(client, home, reach.posture_rad)
-            if reason:
-                summary.count_failure(f"way back {reason}")
+            _back_home(client, reach, home_q, summary)
             if failures_in_a_row >= MAX_FAILED_SWEEPS:
                 raise CollectError(
                     f"{failures_in_a_row} sweeps in a row failed ({summary.failures}; the"
@@ -251,6 +253,20 @@ def collect(
     summary.wall_s = time.perf_counter() - began
     summary.device_s = client.state().time_s - device_began
     return summary
+
+
+def _back_home(
+    client: TetherClient, reach: Reach, home_q: NDArray[np.float64], summary: CollectSummary
+) -> None:
+    """The arm back to the cone's centre after a failed sweep. A way back that fails too is
+    counted, and the next sweep's travel starts from there (the safety layer never blocks
+    backing out of a limit)."""
+    now = client.state(timeout_s=5.0)
+    if now.mode == "stopped":  # a stop the arm must recover from
+        client.set_mode("hold")
+    reason = travel(client, reach, now.q, home_q)
+    if reason:
+        summary.count_failure(f"way back {reason}")
 
 
 def within_wrist_range(
@@ -283,16 +299,23 @@ def _turn_about_z(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
 
 
 def sweep_spec(
-    waypoints: list[NDArray[np.float64]], posture_rad: NDArray[np.float64] | None = None
+    waypoints: list[NDArray[np.float64]],
+    posture_rad: NDArray[np.float64] | None = None,
+    pace: tuple[float, float, float] = (
+        SWEEP_SPEED_M_PER_S,
+        SWEEP_ANGULAR_SPEED_RAD_PER_S,
+        MIN_LEG_S,
+    ),
 ) -> dict[str, Any]:
-    """A ``track_trajectory`` through ``waypoints`` (TCP poses (4, 4)) at the sweep's pace,
-    the arm's redundancy pulled toward ``posture_rad`` (7,) if given."""
+    """A ``track_trajectory`` through ``waypoints`` (TCP poses (4, 4)) at ``pace`` (speed
+    [m/s], angular speed [rad/s], shortest leg [s]; default: the sweep's), the arm's
+    redundancy pulled toward ``posture_rad`` (7,) if given."""
+    speed, angular_speed, min_leg = pace
     times = [0.0]
     for a, b in itertools.pairwise(waypoints):
         length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
         turn = float(np.linalg.norm(rotation_error(b[:3, :3], a[:3, :3])))
-        leg = max(MIN_LEG_S, length / SWEEP_SPEED_M_PER_S, turn / SWEEP_ANGULAR_SPEED_RAD_PER_S)
-        times.append(times[-1] + leg)
+        times.append(times[-1] + max(min_leg, length / speed, turn / angular_speed))
     return {
         "type": "track_trajectory",
         "timeout_s": times[-1] + 30.0,
@@ -326,10 +349,66 @@ class Reach:
         else the same view turned half a turn about its optical axis (the same label) if
         that is reached, else None."""
         for view in (base_T_camera, base_T_camera @ _HALF_TURN):
-            target = view @ np.linalg.inv(self.tcp_T_camera)
-            if solve_ik(target, self.posture_rad, self.flange_T_tcp, LIMIT_ROOM_RAD) is not None:
+            if self.joints(view, self.posture_rad) is not None:
                 return view
         return None
+
+    def sweep(
+        self, q_now_rad: NDArray[np.float64], base_T_cameras: Iterable[NDArray[np.float64]]
+    ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+        """The views of a sweep (each (4, 4), as given or turned half a turn) that the arm
+        takes one after the other from ``q_now_rad`` (7,), with ``LIMIT_ROOM_RAD`` to spare
+        at each view and halfway to it, and the joints (7,) [rad] it takes each with; views
+        it cannot are left out.
+
+        Each view's joints are solved from the last view's, as the arm moves on from there:
+        a view reached from the natural posture can need the other wrist branch from where
+        the sweep arrives, and joint 7 then turns into its limit on the way (the stops the
+        views checked one by one still met)."""
+        q = np.asarray(q_now_rad, dtype=np.float64)
+        here = flange_pose(q) @ self.flange_T_tcp @ self.tcp_T_camera
+        views: list[NDArray[np.float64]] = []
+        joints: list[NDArray[np.float64]] = []
+        for camera in base_T_cameras:
+            for view in (camera, camera @ _HALF_TURN):
+                halfway = self.joints(_between(here, view), q)
+                reached = None if halfway is None else self.joints(view, halfway)
+                if reached is not None:
+                    views.append(view)
+                    joints.append(reached)
+                    q, here = reached, view
+                    break
+        return views, joints
+
+    def joints(
+        self, base_T_camera: NDArray[np.float64], q_seed_rad: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        """Joints (7,) [rad] that put the camera at ``base_T_camera`` with room to spare,
+        solved from ``q_seed_rad`` and pulled to the posture; None where none was found."""
+        target = base_T_camera @ np.linalg.inv(self.tcp_T_camera)
+        return solve_ik(
+            target, q_seed_rad, self.flange_T_tcp, LIMIT_ROOM_RAD, posture=self.posture_rad
+        )
+
+    def path(
+        self, q_from_rad: NDArray[np.float64], q_to_rad: NDArray[np.float64]
+    ) -> list[NDArray[np.float64]]:
+        """TCP poses (4, 4) along the straight line from ``q_from_rad`` to ``q_to_rad`` in
+        joint space, ``PATH_STEP_RAD`` apart at most at any joint: a Cartesian trajectory
+        that turns the wrist the way its joints allow (a move's shortest turn can take
+        joint 7 into its limit, the way a stopped arm came)."""
+        a, b = np.asarray(q_from_rad, dtype=np.float64), np.asarray(q_to_rad, dtype=np.float64)
+        steps = max(1, math.ceil(float(np.abs(b - a).max()) / PATH_STEP_RAD))
+        return [flange_pose(a + (b - a) * k / steps) @ self.flange_T_tcp for k in range(steps + 1)]
+
+
+def _between(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The pose halfway from ``a`` to ``b`` (4, 4): the position's midpoint, the rotation
+    half its way along the shortest turn (as the trajectory's slerp goes)."""
+    out = np.eye(4)
+    out[:3, :3] = a[:3, :3] @ so3_exp(0.5 * so3_log(a[:3, :3].T @ b[:3, :3]))
+    out[:3, 3] = 0.5 * (a[:3, 3] + b[:3, 3])
+    return out
 
 
 @dataclass
@@ -352,14 +431,13 @@ class _Sweep:
         cameras = within_wrist_range(
             np.array([w @ hand_eye for w in waypoints]), now.ee_pose, float(now.q[6]), hand_eye
         )
-        waypoints = [
-            target_tcp_pose(c, hand_eye) for c in map(self.reach.view, cameras) if c is not None
-        ]
+        views, joints = self.reach.sweep(now.q, cameras)
+        waypoints = [target_tcp_pose(c, hand_eye) for c in views]
         if len(waypoints) < 2:
             self._failed("no two views of the sweep within reach")
             return
         posture = self.reach.posture_rad
-        reason = _move(self.client, waypoints[0], posture)
+        reason = travel(self.client, self.reach, now.q, joints[0])
         if reason:
             self._failed(f"start {reason}")
             return
@@ -446,13 +524,24 @@ def _posture(posture_rad: NDArray[np.float64] | None) -> dict[str, list[float]]:
     return {} if posture_rad is None else {"posture_rad": [float(q) for q in posture_rad]}
 
 
-def _move(
-    client: TetherClient, base_T_tcp: NDArray[np.float64], posture_rad: NDArray[np.float64]
+def travel(
+    client: TetherClient,
+    reach: Reach,
+    q_from_rad: NDArray[np.float64],
+    q_to_rad: NDArray[np.float64],
 ) -> str:
-    """Take the arm to ``base_T_tcp``; "" when it got there, else why not."""
-    spec = move_spec(base_T_tcp, posture_rad)
+    """Take the arm from ``q_from_rad`` (where it is) to ``q_to_rad`` (7,) [rad]: along
+    ``Reach.path``, then settled there by a move; "" when it got there, else why not."""
+    path = reach.path(q_from_rad, q_to_rad)
+    spec = sweep_spec(path, reach.posture_rad, TRAVEL_PACE)
+    reason = _run(client, spec, spec["timeout_s"]) if len(path) > 2 else ""
+    return reason or _run(client, move_spec(path[-1], reach.posture_rad), MOVE_TIMEOUT_S)
+
+
+def _run(client: TetherClient, spec: dict[str, Any], timeout_s: float) -> str:
+    """Run a skill to its end; "" when it ended well, else why not."""
     try:
-        result = client.run_skill(spec, timeout_s=MOVE_TIMEOUT_S, check=False)
+        result = client.run_skill(spec, timeout_s=timeout_s, check=False)
     except ClientError as exc:
         return f"{type(exc).__name__}: {exc}"
     return "" if result.ok else result.message or result.status

@@ -31,13 +31,15 @@ def solve_ik(
     iterations: int = 100,
     tolerance_m: float = 1e-4,
     tolerance_rad: float = 1e-3,
+    posture: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64] | None:
     """Joint positions (7,) [rad] that put the frame ``flange_to_point`` (4, 4; identity:
     the flange) at ``target`` (4, 4, base frame), each at least ``margin_rad`` inside its
-    limits, starting from and pulled toward ``q_seed``; None where none was found."""
+    limits, starting from ``q_seed`` and pulled toward ``posture`` (default: the seed);
+    None where none was found."""
     lo, hi = limits.q_min_rad + margin_rad, limits.q_max_rad - margin_rad
-    seed = np.asarray(q_seed, dtype=np.float64)
-    q = np.clip(seed, lo, hi)
+    q = np.clip(np.asarray(q_seed, dtype=np.float64), lo, hi)
+    preferred = q.copy() if posture is None else np.asarray(posture, dtype=np.float64)
     error = np.zeros(6)
     for _ in range(iterations):
         pose, jac = pose_jacobian(q, flange_to_point)
@@ -47,7 +49,7 @@ def solve_ik(
             return q
         # The damped pseudo-inverse, which also gives the null space's projector.
         inverse = np.linalg.solve(jac @ jac.T + DAMPING * np.eye(6), jac).T
-        step = inverse @ error + (np.eye(7) - inverse @ jac) @ (POSTURE_GAIN * (seed - q))
+        step = inverse @ error + (np.eye(7) - inverse @ jac) @ (POSTURE_GAIN * (preferred - q))
         largest = float(np.abs(step).max())
         if largest > MAX_STEP_RAD:  # long steps overshoot into the limits and stall there
             step *= MAX_STEP_RAD / largest

@@ -3,6 +3,8 @@ the state of its exposure."""
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 from types import SimpleNamespace
 
@@ -18,6 +20,7 @@ from vision.collect import (
     LIMIT_ROOM_RAD,
     MAX_STATE_GAP_S,
     MIN_LEG_S,
+    PATH_STEP_RAD,
     SWEEP_ANGULAR_SPEED_RAD_PER_S,
     SWEEP_SPEED_M_PER_S,
     WRIST_RANGE_RAD,
@@ -131,12 +134,13 @@ class _Stream:
 class _Robot:
     """Just enough of a TetherClient for one sweep: moves arrive, skills start."""
 
-    def __init__(self) -> None:
+    def __init__(self, q: np.ndarray) -> None:
+        self.q = q
         self.aborted: list[str] = []
         self.started: list[dict[str, object]] = []
 
     def state(self, timeout_s: float = 1.0) -> RobotState:
-        return _state(1.0, 0.3)
+        return dataclasses.replace(_state(1.0, 0.3), q=self.q)
 
     def run_skill(self, spec: dict[str, object], **_: object) -> SkillResult:
         self.started.append(spec)
@@ -159,9 +163,9 @@ class _SilentFeed:
 
 
 def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
-    robot = _Robot()
-    summary = CollectSummary()
     ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    robot = _Robot(ready)
+    summary = CollectSummary()
     reach = Reach(ready, _pose((0.0, 0.0, 0.1034), (0.0, 0.0, 0.0)), np.eye(4))
     demo = SimpleNamespace(tcp_T_camera=np.eye(4))
     hand = flange_pose(ready) @ reach.flange_T_tcp
@@ -172,3 +176,39 @@ def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
     assert summary.failed_sweeps == 1 and summary.images == 0
     assert "camera silent" in summary.last_failure
     assert all(s.get("posture_rad") == ready.tolist() for s in robot.started)
+
+
+def test_a_sweep_keeps_the_views_the_arm_takes_one_after_the_other() -> None:
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    flange_T_tcp = _pose((0.0, 0.0, 0.1034), (0.0, 0.0, -np.pi / 4))
+    reach = Reach(ready, flange_T_tcp, np.eye(4))
+    hand = flange_pose(ready) @ flange_T_tcp
+    # Rolled about the approach a quarter turn a step: joint 7 turns with the roll, from
+    # π/4 to past its 2.90 rad limit, where only the half-turned view is in reach.
+    cameras = [hand @ _pose((0, 0, 0), (0, 0, r)) for r in (0.0, 0.6, 1.2, 1.8, 2.4)]
+    views, joints = reach.sweep(ready, cameras)
+    assert len(views) == len(joints) == len(cameras)
+    for view, q in zip(views, joints, strict=True):  # each view with the joints taking it
+        assert np.allclose(flange_pose(q) @ flange_T_tcp, view, atol=1e-3)
+    assert all(np.allclose(v, c) for v, c in zip(views[:3], cameras[:3], strict=True))
+    # 2.4 rad on needs q7 ≈ 3.2: that view is taken half a turn round (the same label).
+    assert np.allclose(views[4], cameras[4] @ np.diag([-1.0, -1.0, 1.0, 1.0]))
+    far = hand.copy()
+    far[:3, 3] += (1.0, 0.0, 0.0)  # beyond the arm's 0.855 m
+    assert len(reach.sweep(ready, [hand, far, hand])[0]) == 2  # the one out of reach left out
+
+
+def test_the_way_between_two_postures_turns_the_wrist_the_way_its_joints_do() -> None:
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    flange_T_tcp = _pose((0.0, 0.0, 0.1034), (0.0, 0.0, -np.pi / 4))
+    reach = Reach(ready, flange_T_tcp, np.eye(4))
+    wound = ready.copy()
+    wound[6] = 2.8  # joint 7 near its limit, as a stopped sweep leaves it
+    path = reach.path(wound, ready)
+    assert np.allclose(path[0], flange_pose(wound) @ flange_T_tcp)
+    assert np.allclose(path[-1], flange_pose(ready) @ flange_T_tcp)
+    # 2.01 rad back in steps of at most PATH_STEP_RAD, each turning the hand back about
+    # its approach: never the other way round, through the limit.
+    assert len(path) - 1 == math.ceil((2.8 - np.pi / 4) / PATH_STEP_RAD)
+    turns = [_turn_about_z(a[:3, :3], b[:3, :3]) for a, b in itertools.pairwise(path)]
+    assert all(-PATH_STEP_RAD - 1e-9 <= t < 0.0 for t in turns)
