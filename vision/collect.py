@@ -93,6 +93,11 @@ TRAVEL_PACE = (0.2, 1.0, PATH_STEP_RAD / 0.6)
 FRAME_TIMEOUT_S = 15.0
 #: This many sweeps failing in a row ends a collection: the arm is stuck somewhere.
 MAX_FAILED_SWEEPS = 5
+#: Images per sweep, and per look in sim. A detector generalizes across looks by the number
+#: it saw: 2500 images of latch lock 1 at a look per 100 asked (48 taken, as sweeps end
+#: early) found the grasp in 15 held-out looks at AP50 0.93 (own colours 0.84), at a look
+#: per 40 (21 taken) at 0.995 (0.976); a look costs the sim 3-9 s, 2500 images 9.2 min.
+IMAGES_PER_LOOK = 40
 
 
 class CollectError(RuntimeError):
@@ -179,7 +184,7 @@ def collect(
     cone: ConeSpec | None = None,
     seed: int = 0,
     change_appearance: Callable[[int], dict[str, Any]] | None = None,
-    appearance_every: int = 100,
+    appearance_every: int = IMAGES_PER_LOOK,
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> CollectSummary:

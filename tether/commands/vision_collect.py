@@ -26,7 +26,7 @@ from tqdm import tqdm
 from controller.client import TetherClient
 from tether.commands.connection import add_tls_arguments, daemon_client
 from vision.camera_feed import CameraFeed
-from vision.collect import collect, grasp_label, move_spec
+from vision.collect import IMAGES_PER_LOOK, collect, grasp_label, move_spec
 from vision.cone import ConeSpec
 from vision.dataset import DatasetWriter, read_dataset
 from vision.figures import augmented_grid_figure, cone_figure
@@ -64,7 +64,10 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
         "latch lock's lever and thickness, the lock moved so the demonstrated grasp holds",
     )
     collect_cmd.add_argument(
-        "--appearance-every", type=int, default=100, help="images per sweep, and per look"
+        "--appearance-every",
+        type=int,
+        default=IMAGES_PER_LOOK,
+        help=f"images per sweep, and per look (default {IMAGES_PER_LOOK})",
     )
     collect_cmd.add_argument(
         "--from-demo", action="store_true", help="label the demonstration's own images instead"
