@@ -205,10 +205,9 @@ def collect(
     here = now.ee_pose @ demo.tcp_T_camera
     off_axis = np.arccos(np.clip(-(poses[:, :3, 2] @ axis), -1.0, 1.0))
     centre = next((v for v in map(reach.view, poses[np.argsort(off_axis)]) if v is not None), None)
-    if centre is None:
+    home_q = None if centre is None else reach.joints(centre, reach.posture_rad)
+    if home_q is None:
         raise CollectError(f"the arm reaches none of the cone's {count} views")
-    home_q = reach.joints(centre, reach.posture_rad)
-    assert home_q is not None  # reach.view found it so
     nearest = int(np.argmin(np.linalg.norm(poses[:, :3, 3] - here[:3, 3], axis=1)))
     waypoints = [
         target_tcp_pose(poses[i], demo.tcp_T_camera) for i in order_for_travel(poses, start=nearest)
