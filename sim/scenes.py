@@ -89,10 +89,7 @@ def load_scene(scene: str | Path = "empty", rig: RigConfig | None = None) -> Sce
 
 def build_scene(name: str, mechanism_spec: MechanismSpec, rig: RigConfig) -> Scene:
     """The scene ``name`` of the rig with ``mechanism_spec``'s mechanism (see ``load_scene``)."""
-    mechanism = mechanism_spec.build()
-    spec = build_rig_spec(rig)
-    mechanism.attach(spec)
-    place_grasp_site(spec, mechanism, mechanism_spec.params.grasp)
+    spec, mechanism = rig_with_mechanism(mechanism_spec, rig)
     add_grasp_weld(spec, mechanism)
     initial_q = _grasp_posture(spec, mechanism)
     return Scene(
@@ -105,6 +102,18 @@ def build_scene(name: str, mechanism_spec: MechanismSpec, rig: RigConfig) -> Sce
         mechanism=mechanism,
         mechanism_spec=mechanism_spec,
     )
+
+
+def rig_with_mechanism(
+    mechanism_spec: MechanismSpec, rig: RigConfig
+) -> tuple[mujoco.MjSpec, Mechanism]:
+    """The rig's spec with ``mechanism_spec``'s mechanism attached and its grasp site placed,
+    and the mechanism."""
+    mechanism = mechanism_spec.build()
+    spec = build_rig_spec(rig)
+    mechanism.attach(spec)
+    place_grasp_site(spec, mechanism, mechanism_spec.params.grasp)
+    return spec, mechanism
 
 
 def _grasp_posture(spec: mujoco.MjSpec, mechanism: Mechanism) -> NDArray[np.float64]:

@@ -15,7 +15,7 @@ import zlib
 import numpy as np
 
 from sim.appearance.distractors import KeepOut, draw_distractors, keep_out
-from sim.appearance.knob import DIAMETER_RANGE_M, MAX_SHIFT_M, RADIUS_RANGE_M, has_knob
+from sim.appearance.knob import DIAMETER_RANGE_M, MAX_SHIFT_M, RADIUS_RANGE_M, require_knob
 from sim.appearance.look import (
     AppearanceOptions,
     Background,
@@ -67,8 +67,8 @@ def look_for(scene: Scene, options: AppearanceOptions) -> Look | None:
     ``knob`` part is asked of a scene without a latch lock's knob."""
     if not options.randomize:
         return None
-    if "knob" in options.parts and not has_knob(scene.own or scene):
-        raise ValueError(f"knob: scene {scene.name!r} has no latch lock knob to reshape")
+    if "knob" in options.parts:
+        require_knob(scene.own or scene)
     return draw_look(options, keep_out(scene))
 
 

@@ -22,9 +22,8 @@ from numpy.typing import NDArray
 
 from sim.appearance.look import KnobShape
 from sim.mechanisms import MechanismSpec
-from sim.mechanisms.grasp import place_grasp_site
-from sim.rig import RigConfig, build_rig_spec
-from sim.scenes import Scene, build_scene
+from sim.rig import RigConfig
+from sim.scenes import Scene, build_scene, rig_with_mechanism
 
 #: The lever's length and the knob's thickness drawn for a look [m]: about latch locks 1-3's
 #: (65, 80 and 58 mm; 16, 20 and 14 mm), a little beyond, inside every lock's own checks.
@@ -34,18 +33,19 @@ DIAMETER_RANGE_M = (0.013, 0.021)
 MAX_SHIFT_M = (RADIUS_RANGE_M[1] - RADIUS_RANGE_M[0]) + DIAMETER_RANGE_M[1]
 
 
-def has_knob(scene: Scene) -> bool:
-    """Whether ``scene``'s mechanism has a knob whose shape a look can draw."""
+def require_knob(scene: Scene) -> MechanismSpec:
+    """``scene``'s mechanism spec if it has a knob whose shape a look can draw; raises
+    ValueError naming the scene if not."""
     spec = scene.mechanism_spec
-    return spec is not None and hasattr(spec.params, "knob_radius_m")
+    if spec is None or not hasattr(spec.params, "knob_radius_m"):
+        raise ValueError(f"knob: scene {scene.name!r} has no latch lock knob to reshape")
+    return spec
 
 
 def with_knob(scene: Scene, knob: KnobShape) -> Scene:
     """``scene`` (its own look) with ``knob`` on its lock, moved so its grasp stays put.
     Raises ValueError naming a scene without a knob, or a knob its lock's checks refuse."""
-    spec = scene.mechanism_spec
-    if spec is None or not has_knob(scene):
-        raise ValueError(f"knob: scene {scene.name!r} has no latch lock knob to reshape")
+    spec = require_knob(scene)
     try:
         params = dataclasses.replace(
             spec.params, knob_radius_m=knob.radius_m, knob_diameter_m=knob.diameter_m
@@ -66,10 +66,7 @@ def with_knob(scene: Scene, knob: KnobShape) -> Scene:
 
 def _grasp_position(spec: MechanismSpec, rig: RigConfig) -> NDArray[np.float64]:
     """Where ``spec``'s grasp site is in the base frame, the lock closed [m]."""
-    mechanism = spec.build()
-    mj_spec = build_rig_spec(rig)
-    mechanism.attach(mj_spec)
-    place_grasp_site(mj_spec, mechanism, spec.params.grasp)
+    mj_spec, mechanism = rig_with_mechanism(spec, rig)
     model = mj_spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
