@@ -1,6 +1,18 @@
 """The grasp detector of the augmentation paper (Sec. IV): a Faster R-CNN with one class
 ("grasp") and a layer that estimates the grasp's yaw ψ for each detection.
 
+The input is colour and depth (``inputs="rgbd"``, the default): a fourth channel of inverse
+depth, ``DEPTH_REFERENCE_M / z``, which is proportional to the size in pixels of whatever is
+at depth z, so a box is sized by how far the grasp is. From colour alone the detector sized
+boxes by how thick the knob looked, which on latch lock 1 stood for the distance: on lock 2
+(a thicker knob) its boxes came out 14–19 % too large, on lock 3 (a thinner one) 10 % too
+small, and AP50 there was 0.64–0.80. With the depth channel, on the same training and test
+sets, all three locks score 0.99 or more (the README's "Visual augmentation and the grasp
+detector"); the paper's closing remark points the same way, its lock 3 failures being for
+want of 3-D information. Training punches holes in the depth (``vision.training``), without
+which the detector failed wherever the depth did. ``inputs="rgb"`` keeps the paper's
+colour-only network.
+
 The yaw head is a small MLP on the box head's features of a region. It predicts
 (cos 2ψ, sin 2ψ), so ψ and ψ + π (the same grasp for a parallel gripper) are one output by
 construction; ψ = atan2(s, c) / 2, wrapped to [-π/2, π/2). Its loss is smooth-L1 on that
@@ -50,6 +62,13 @@ from drivers.schema import Count, Finite, Model
 
 #: Background and "grasp".
 NUM_CLASSES = 2
+#: The inverse-depth channel is this over the depth [m]: 1 at 0.1 m, 0.25 at the cone's
+#: farthest 0.4 m (``vision/cone.py``).
+DEPTH_REFERENCE_M = 0.1
+#: Per-channel input normalization: ImageNet's colour statistics (torchvision's default),
+#: then the inverse depth's over the cone's distances.
+IMAGE_MEAN = (0.485, 0.456, 0.406, 0.35)
+IMAGE_STD = (0.229, 0.224, 0.225, 0.15)
 
 Fraction = Annotated[Finite, Field(gt=0.0, le=1.0)]
 Threshold = Annotated[Finite, Field(ge=0.0, le=1.0)]
@@ -58,6 +77,10 @@ Threshold = Annotated[Finite, Field(ge=0.0, le=1.0)]
 class DetectorConfig(Model):
     """The detector's architecture and its sampling and suppression settings."""
 
+    #: ``rgbd``: colour and inverse depth (``depth_channel``), so a box's size in pixels
+    #: follows from how far the grasp is, not from how large the knob looks; ``rgb``: the
+    #: paper's colour alone.
+    inputs: Literal["rgb", "rgbd"] = "rgbd"
     #: ``compact``: a plain 5-layer CNN to stride 8; ``mobilenet_v3_small``: its features
     #: to stride 16.
     backbone: Literal["compact", "mobilenet_v3_small"] = "compact"
@@ -107,8 +130,8 @@ def _conv_bn_relu(c_in: int, c_out: int, stride: int) -> nn.Sequential:
 class CompactBackbone(nn.Sequential):
     """Five 3×3 conv-BN-ReLU layers to one stride-8 map of ``out_channels`` channels."""
 
-    def __init__(self, out_channels: int = 64) -> None:
-        widths = [(3, 16, 2), (16, 32, 2), (32, 32, 1), (32, out_channels, 2)]
+    def __init__(self, in_channels: int = 3, out_channels: int = 64) -> None:
+        widths = [(in_channels, 16, 2), (16, 32, 2), (32, 32, 1), (32, out_channels, 2)]
         widths += [(out_channels, out_channels, 1)]
         super().__init__(*(_conv_bn_relu(i, o, s) for i, o, s in widths))
         self.out_channels = out_channels
@@ -117,17 +140,20 @@ class CompactBackbone(nn.Sequential):
 class MobileNetSmallBackbone(nn.Sequential):
     """MobileNetV3-small's features up to stride 16 (48 channels), from scratch."""
 
-    def __init__(self) -> None:
+    def __init__(self, in_channels: int = 3) -> None:
         features = mobilenet_v3_small(weights=None).features
-        super().__init__(*list(features.children())[:9])
+        layers = list(features.children())[:9]
+        first = layers[0][0]  # the stem's 3×3 stride-2 conv, widened to the input's channels
+        layers[0][0] = nn.Conv2d(in_channels, first.out_channels, 3, 2, 1, bias=False)
+        super().__init__(*layers)
         self.out_channels = 48
 
 
-def build_backbone(name: str) -> CompactBackbone | MobileNetSmallBackbone:
+def build_backbone(name: str, in_channels: int = 3) -> CompactBackbone | MobileNetSmallBackbone:
     if name == "compact":
-        return CompactBackbone()
+        return CompactBackbone(in_channels)
     if name == "mobilenet_v3_small":
-        return MobileNetSmallBackbone()
+        return MobileNetSmallBackbone(in_channels)
     raise ValueError(f"backbone {name!r}: not one of compact, mobilenet_v3_small")
 
 
@@ -252,7 +278,7 @@ class YawFasterRCNN(FasterRCNN):
     roi_heads: YawRoIHeads
 
     def __init__(self, config: DetectorConfig) -> None:
-        backbone = build_backbone(config.backbone)
+        backbone = build_backbone(config.backbone, input_channels(config))
         anchors = AnchorGenerator(
             sizes=(tuple(config.anchor_sizes_px),),
             aspect_ratios=(tuple(config.anchor_aspect_ratios),),
@@ -278,6 +304,8 @@ class YawFasterRCNN(FasterRCNN):
             box_roi_pool=pool,
             box_head=box_head,
             box_predictor=predictor,
+            image_mean=IMAGE_MEAN[: input_channels(config)],
+            image_std=IMAGE_STD[: input_channels(config)],
         )
         self.roi_heads = YawRoIHeads(
             pool,
@@ -302,7 +330,41 @@ def build_detector(config: DetectorConfig | None = None) -> YawFasterRCNN:
     return YawFasterRCNN(config or DetectorConfig())
 
 
-def to_image_tensor(color: np.ndarray) -> Tensor:
-    """(H, W, 3) uint8 RGB -> (3, H, W) float32 in [0, 1], the detector's input."""
+def input_channels(config: DetectorConfig) -> int:
+    """3 for ``rgb``, 4 for ``rgbd``."""
+    return 4 if config.inputs == "rgbd" else 3
+
+
+def depth_channel(depth_m: np.ndarray) -> Tensor:
+    """(H, W) depth [m] -> (H, W) float32 inverse depth ``DEPTH_REFERENCE_M / z`` clipped to
+    [0, 1]; 0 where there is none (NaN, 0, negative or inf: as if far away). Inverse depth is
+    proportional to the size in pixels of anything at that depth, which is what a box's
+    regression needs."""
+    z = np.asarray(depth_m, dtype=np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = np.float32(DEPTH_REFERENCE_M) / z
+    inverse[~np.isfinite(inverse) | (inverse < 0)] = 0.0
+    return torch.from_numpy(np.minimum(inverse, 1.0, out=inverse))
+
+
+def to_image_tensor(color: np.ndarray, depth_m: np.ndarray | None = None) -> Tensor:
+    """(H, W, 3) uint8 RGB -> (3, H, W) float32 in [0, 1], the detector's input; with
+    ``depth_m`` (H, W) [m], a fourth channel of ``depth_channel`` for an ``rgbd`` model."""
     # A copy: a decoded image may be read-only, and torch wants to own what it wraps.
-    return torch.from_numpy(np.array(color, dtype=np.uint8)).permute(2, 0, 1).float() / 255.0
+    image = torch.from_numpy(np.array(color, dtype=np.uint8)).permute(2, 0, 1).float() / 255.0
+    if depth_m is None:
+        return image
+    if np.shape(depth_m) != tuple(image.shape[1:]):
+        raise ValueError(
+            f"depth is {np.shape(depth_m)}, the colour image {tuple(image.shape[1:])} (H, W)"
+        )
+    return torch.cat((image, depth_channel(depth_m)[None]))
+
+
+def model_input(config: DetectorConfig, color: np.ndarray, depth_m: np.ndarray | None) -> Tensor:
+    """The input tensor a detector of ``config`` takes; an ``rgbd`` one needs the depth."""
+    if config.inputs == "rgb":
+        return to_image_tensor(color)
+    if depth_m is None:
+        raise ValueError("this detector's inputs are rgbd: give it the depth image too")
+    return to_image_tensor(color, depth_m)

@@ -22,8 +22,8 @@ import torch
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from vision.dataset import GraspDataset, GraspSample, load_color
-from vision.detector import YawFasterRCNN, to_image_tensor
+from vision.dataset import GraspDataset, GraspSample, load_color, load_depth_m
+from vision.detector import YawFasterRCNN, model_input
 from vision.labels import yaw_difference_rad
 
 
@@ -148,10 +148,19 @@ def score_detections(
 
 @torch.no_grad()
 def detect(
-    model: YawFasterRCNN, colors: Sequence[NDArray[np.uint8]], device: torch.device | str
+    model: YawFasterRCNN,
+    colors: Sequence[NDArray[np.uint8]],
+    device: torch.device | str,
+    depths_m: Sequence[NDArray[np.floating[Any]]] | None = None,
 ) -> list[ImageDetections]:
-    """The model's detections on (H, W, 3) uint8 RGB images, in their pixels."""
-    images = [to_image_tensor(c).to(device) for c in colors]
+    """The model's detections on (H, W, 3) uint8 RGB images, in their pixels; an ``rgbd``
+    model needs each image's depth (H, W) [m] in ``depths_m``."""
+    if depths_m is not None and len(depths_m) != len(colors):
+        raise ValueError(f"{len(colors)} colour images but {len(depths_m)} depth images")
+    images = [
+        model_input(model.config, c, None if depths_m is None else depths_m[i]).to(device)
+        for i, c in enumerate(colors)
+    ]
     out = model(images)
     return [
         ImageDetections(
@@ -178,5 +187,6 @@ def evaluate(
     starts = range(0, len(samples), batch_size)
     for start in tqdm(starts, desc="evaluating", unit="batch", disable=not progress):
         batch = samples[start : start + batch_size]
-        detections += detect(model, [load_color(s) for s in batch], device)
+        depths = [load_depth_m(s) for s in batch] if model.config.inputs == "rgbd" else None
+        detections += detect(model, [load_color(s) for s in batch], device, depths)
     return score_detections(detections, [ImageLabel.of(s) for s in samples], iou)

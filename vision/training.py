@@ -5,6 +5,10 @@ Augmentation keeps every label right:
 
 - photometric jitter (brightness, contrast, saturation and a colour cast, each by up to
   ``jitter``): the boxes and yaws do not move;
+- depth holes (an ``rgbd`` detector): with probability ``depth_hole_probability`` an image
+  loses its depth in 1–4 rectangles, as a RealSense does on dark, shiny or oblique surfaces
+  and at edges (the sim's depth has noise but no holes), so the detector does not rely on
+  every pixel of depth;
 - a horizontal flip with probability ``hflip_probability``: the box is mirrored about the
   image's centre (x -> W - x in the continuous pixel convention of ``vision/labels.py``) and
   the yaw, the in-image angle atan2(dv, du) of the closing axis, becomes atan2(dv, -du)
@@ -43,7 +47,14 @@ from torch.utils.data import DataLoader, Dataset
 from tqdm import tqdm
 
 from drivers.schema import Count, Finite, Flag, Model, Text, WholeNumber
-from vision.dataset import GraspDataset, GraspSample, load_color, read_dataset
+from vision.dataset import (
+    DEPTH_SCALE_M,
+    GraspDataset,
+    GraspSample,
+    load_color,
+    load_depth_mm,
+    read_dataset,
+)
 from vision.detector import DetectorConfig, YawFasterRCNN, build_detector, to_image_tensor
 from vision.labels import wrap_yaw_rad
 
@@ -79,6 +90,8 @@ class TrainConfig(Model):
     hflip_probability: Annotated[Finite, Field(ge=0.0, le=1.0)] = 0.5
     #: Largest relative change of brightness, contrast, saturation and colour cast.
     jitter: Annotated[Finite, Field(ge=0.0, lt=1.0)] = 0.25
+    #: Chance that an image's depth gets holes (``depth_holes``).
+    depth_hole_probability: Annotated[Finite, Field(ge=0.0, le=1.0)] = 0.3
 
 
 def to_target(sample: GraspSample, device: torch.device | str = "cpu") -> Target:
@@ -114,6 +127,18 @@ def photometric_jitter(image: Tensor, strength: float, rng: np.random.Generator)
     return image.clamp_(0.0, 1.0)
 
 
+def depth_holes(depth: Tensor, rng: np.random.Generator) -> Tensor:
+    """(H, W) depth channel with 1–4 rectangles, each 5–35 % of the image's sides, set to 0
+    (no data), in place."""
+    height, width = depth.shape
+    for _ in range(int(rng.integers(1, 5))):
+        h = int(height * rng.uniform(0.05, 0.35))
+        w = int(width * rng.uniform(0.05, 0.35))
+        y, x = int(rng.integers(0, height - h + 1)), int(rng.integers(0, width - w + 1))
+        depth[y : y + h, x : x + w] = 0.0
+    return depth
+
+
 def hflip(image: Tensor, target: Target) -> tuple[Tensor, Target]:
     """Mirror left-right: boxes x -> W - x, yaws ψ -> -ψ (π-periodic; see the module)."""
     width = image.shape[-1]
@@ -124,7 +149,8 @@ def hflip(image: Tensor, target: Target) -> tuple[Tensor, Target]:
 
 
 class GraspImages(Dataset[tuple[Tensor, Target]]):
-    """The samples of grasp datasets as (image (3, H, W) float in [0, 1], target) pairs,
+    """The samples of grasp datasets as (image (C, H, W) float, target) pairs: colour in
+    [0, 1], and the inverse depth (``vision.detector.depth_channel``) when ``depth``;
     augmented when ``augment`` is given a generator (drawn from in the order items are
     read, so one loader process keeps a run deterministic)."""
 
@@ -133,28 +159,40 @@ class GraspImages(Dataset[tuple[Tensor, Target]]):
         samples: Sequence[GraspSample],
         config: TrainConfig | None = None,
         augment: np.random.Generator | None = None,
+        depth: bool = False,
     ) -> None:
         self.samples = list(samples)
         self.config = config or TrainConfig()
         self.rng = augment
-        self._decoded: dict[int, NDArray[np.uint8]] = {}
+        self.depth = depth
+        self._decoded: dict[int, tuple[NDArray[np.uint8], NDArray[np.uint16] | None]] = {}
 
     def __len__(self) -> int:
         return len(self.samples)
 
     def __getitem__(self, index: int) -> tuple[Tensor, Target]:
         sample = self.samples[index]
-        color = self._decoded.get(index)
-        if color is None:
-            color = load_color(sample)
+        decoded = self._decoded.get(index)
+        if decoded is None:
+            # Depth is kept as stored (uint16 mm, 150 kB a frame), converted per read.
+            decoded = (load_color(sample), load_depth_mm(sample) if self.depth else None)
             if self.config.cache_images:
-                self._decoded[index] = color
-        image, target = to_image_tensor(color), to_target(sample)
+                self._decoded[index] = decoded
+        color, depth_mm = decoded
+        depth_m = None if depth_mm is None else _metres(depth_mm)
+        image, target = to_image_tensor(color, depth_m), to_target(sample)
         if self.rng is not None:
             if self.rng.random() < self.config.hflip_probability:
                 image, target = hflip(image, target)
-            image = photometric_jitter(image, self.config.jitter, self.rng)
+            image[:3] = photometric_jitter(image[:3], self.config.jitter, self.rng)
+            if self.depth and self.rng.random() < self.config.depth_hole_probability:
+                depth_holes(image[3], self.rng)
         return image, target
+
+
+def _metres(depth_mm: NDArray[np.uint16]) -> NDArray[np.float32]:
+    """Stored depth to metres; 0 (no data) stays 0, which the depth channel reads as none."""
+    return depth_mm.astype(np.float32) * np.float32(DEPTH_SCALE_M)
 
 
 def _collate(batch: Batch) -> Batch:
@@ -282,7 +320,12 @@ def train(
     torch.manual_seed(config.seed)
     order = torch.Generator().manual_seed(config.seed)
     loader = DataLoader(
-        GraspImages(samples, config, np.random.default_rng(config.seed)),
+        GraspImages(
+            samples,
+            config,
+            np.random.default_rng(config.seed),
+            depth=detector_config.inputs == "rgbd",
+        ),
         batch_size=config.batch_size,
         shuffle=True,
         generator=order,
@@ -390,7 +433,8 @@ def load_model(
     missing = {"state_dict", "detector_config", "train_config"} - set(record)
     if missing:
         raise ValueError(f"{path}: not a tether model file (missing {sorted(missing)})")
-    detector_config = DetectorConfig.model_validate(record["detector_config"])
+    # Models written before the detector took depth were colour-only.
+    detector_config = DetectorConfig.model_validate({"inputs": "rgb", **record["detector_config"]})
     model = build_detector(detector_config)
     model.load_state_dict(record["state_dict"])
     model.to(device).eval()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
 from pydantic import ValidationError
@@ -13,6 +14,8 @@ from vision.detector import (
     DetectorConfig,
     YawFasterRCNN,
     build_detector,
+    depth_channel,
+    model_input,
     yaw_from_vector,
     yaw_loss,
     yaw_vector,
@@ -30,9 +33,10 @@ def _one_thread() -> None:
 def _batch(yaws: tuple[float, ...] = (0.3, -1.0)) -> tuple[list[torch.Tensor], list[dict]]:
     images, targets = [], []
     for i, yaw in enumerate(yaws):
-        image = torch.rand(3, H, W) * 0.3 + 0.5
+        image = torch.rand(4, H, W) * 0.3 + 0.5  # colour, then inverse depth
         x0, y0 = 60 + 80 * i, 70
         image[:, y0 : y0 + 40, x0 : x0 + 60] = 0.05  # a dark "knob"
+        image[3, y0 : y0 + 40, x0 : x0 + 60] = 0.9  # nearer than what is around it
         images.append(image)
         targets.append(
             {
@@ -108,7 +112,7 @@ def test_inference_gives_boxes_scores_and_wrapped_yaws_per_image() -> None:
 def test_an_image_with_nothing_found_gets_empty_yaws() -> None:
     model = build_detector(DetectorConfig(score_threshold=1.0)).eval()
     with torch.no_grad():
-        out = model([torch.rand(3, H, W), torch.rand(3, 200, 300)])
+        out = model([torch.rand(4, H, W), torch.rand(4, 200, 300)])
     assert [len(d["yaws"]) for d in out] == [0, 0]
     assert out[0]["boxes"].shape == (0, 4)
 
@@ -171,3 +175,30 @@ def test_a_few_steps_on_two_images_lower_the_losses() -> None:
         last = values
     assert last["loss_yaw"] < 0.5 * first["loss_yaw"]
     assert sum(last.values()) < 0.7 * sum(first.values())
+
+
+def test_the_depth_channel_is_inverse_depth_with_holes_as_far() -> None:
+    depth = np.array([[0.1, 0.2, 0.4], [0.05, 0.0, np.nan], [np.inf, -1.0, 1.0]])
+    channel = depth_channel(depth).numpy()
+    expected = np.array([[1.0, 0.5, 0.25], [1.0, 0.0, 0.0], [0.0, 0.0, 0.1]], np.float32)
+    assert np.allclose(channel, expected)
+
+
+def test_an_rgbd_detector_needs_the_depth_and_an_rgb_one_ignores_it() -> None:
+    color = np.zeros((H, W, 3), np.uint8)
+    with pytest.raises(ValueError, match="depth"):
+        model_input(DetectorConfig(), color, None)
+    with pytest.raises(ValueError, match=r"\(H, W\)"):
+        model_input(DetectorConfig(), color, np.ones((H, W - 1)))
+    assert model_input(DetectorConfig(), color, np.full((H, W), 0.2)).shape == (4, H, W)
+    assert model_input(DetectorConfig(inputs="rgb"), color, None).shape == (3, H, W)
+
+
+def test_a_colour_only_detector_takes_three_channels() -> None:
+    model = build_detector(DetectorConfig(inputs="rgb"))
+    model.train()
+    images, targets = _batch()
+    losses = model([image[:3] for image in images], targets)
+    assert all(torch.isfinite(v) for v in losses.values())
+    with pytest.raises(RuntimeError):
+        model(images, targets)  # four channels into a three-channel stem

@@ -13,12 +13,14 @@ import torch
 from pydantic import ValidationError
 
 from tether.cli import main
-from vision.dataset import DatasetWriter, read_dataset
+from vision.dataset import DatasetWriter, load_depth_m, read_dataset
+from vision.detector import depth_channel
 from vision.evaluation import evaluate
 from vision.labels import Box
 from vision.training import (
     GraspImages,
     TrainConfig,
+    depth_holes,
     hflip,
     load_model,
     photometric_jitter,
@@ -43,12 +45,15 @@ def write_dataset(path: Path, n: int = 4, size: tuple[int, int] = (W, H)) -> Pat
     with DatasetWriter(path, FIELDS) as writer:
         for i in range(n):
             color = rng.integers(120, 200, (height, width, 3), dtype=np.uint8)
+            depth = np.full((height, width), 0.3)
+            depth[:5, :5] = np.nan  # a hole
             box = None
             if i < n - 1:
                 x0, y0 = 40 + 30 * i, 60
                 color[y0 : y0 + 40, x0 : x0 + 60] = 20
+                depth[y0 : y0 + 40, x0 : x0 + 60] = 0.25
                 box = Box(x0, y0, x0 + 60, y0 + 40)
-            writer.add(color, np.full((height, width), 0.3), np.eye(3), np.eye(4), box, 0.4, i, i)
+            writer.add(color, depth, np.eye(3), np.eye(4), box, 0.4, i, i)
     return path
 
 
@@ -141,6 +146,37 @@ def test_jitter_keeps_the_image_in_range_and_the_labels_as_they_are(tmp_path: Pa
     assert negative["boxes"].shape == (0, 4) and negative["yaws"].shape == (0,)
 
 
+def test_with_depth_the_fourth_channel_is_inverse_depth_and_jitter_leaves_it(
+    tmp_path: Path,
+) -> None:
+    data = read_dataset(write_dataset(tmp_path / "data", n=2))
+    config = TrainConfig(hflip_probability=0.0, depth_hole_probability=0.0)
+    plain = GraspImages(data.samples, config, depth=True)
+    jittered = GraspImages(data.samples, config, np.random.default_rng(1), depth=True)
+    (a, _), (b, _) = plain[0], jittered[0]
+    assert a.shape == (4, 240, 320)
+    expected = depth_channel(load_depth_m(data.samples[0]))
+    assert torch.allclose(a[3], expected, atol=1e-6)
+    assert torch.equal(a[3], b[3]) and not torch.equal(a[:3], b[:3])
+    holed = GraspImages(
+        data.samples,
+        config.model_copy(update={"depth_hole_probability": 1.0}),
+        np.random.default_rng(1),
+        depth=True,
+    )[0][0]
+    lost = (holed[3] == 0) & (a[3] > 0)
+    assert 0.0025 < lost.float().mean() < 0.5  # some depth, never all of it, is gone
+    assert torch.equal(holed[3][~lost], a[3][~lost])
+
+
+def test_depth_holes_are_rectangles_of_no_data() -> None:
+    depth = torch.full((240, 320), 0.4)
+    depth_holes(depth, np.random.default_rng(3))
+    rows, cols = (depth == 0).any(dim=1), (depth == 0).any(dim=0)
+    assert 0 < rows.sum() < 240 and 0 < cols.sum() < 320
+    assert depth.unique().tolist() == [0.0, pytest.approx(0.4)]
+
+
 def test_the_commands_train_and_evaluate(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -156,3 +192,15 @@ def test_the_commands_train_and_evaluate(
     assert "AP50" in capsys.readouterr().out
     assert main(["vision", "train", *args, "--batch-size", "0"]) == 2  # refused, named
     assert "--batch-size" in capsys.readouterr().err
+    colour = tmp_path / "colour.pt"
+    assert (
+        main(["vision", "train", *args[:2], "--out", str(colour), *args[4:], "--inputs", "rgb"])
+        == 0
+    )
+    assert load_model(colour)[1].detector.inputs == "rgb"
+    assert load_model(model)[1].detector.inputs == "rgbd"
+    # A file from before the detector took depth says nothing of its inputs: colour.
+    record = torch.load(colour, weights_only=True)
+    del record["detector_config"]["inputs"]
+    torch.save(record, colour)
+    assert load_model(colour)[1].detector.inputs == "rgb"

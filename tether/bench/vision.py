@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from vision.detector import DetectorConfig, build_detector
+from vision.detector import DetectorConfig, build_detector, input_channels
 from vision.training import TrainConfig, make_optimizer, train_step
 
 FRAME_W, FRAME_H = 320, 240
@@ -60,9 +60,13 @@ def host_reference() -> dict[str, float]:
     }
 
 
-def _frame(rng: np.random.Generator, x0: int) -> torch.Tensor:
-    image = torch.from_numpy(rng.uniform(0.3, 0.8, (3, FRAME_H, FRAME_W)).astype(np.float32))
+def _frame(rng: np.random.Generator, x0: int, channels: int) -> torch.Tensor:
+    """Colour noise (and inverse depth for a fourth channel) with a dark, near block."""
+    image = torch.from_numpy(rng.uniform(0.3, 0.8, (channels, FRAME_H, FRAME_W)).astype(np.float32))
     image[:, 80:120, x0 : x0 + 60] = 0.05
+    if channels == 4:
+        image[3] = 0.3
+        image[3, 80:120, x0 : x0 + 60] = 0.4
     return image
 
 
@@ -75,13 +79,14 @@ def _measure(threads: int, frames: int, steps: int, config: DetectorConfig) -> d
     train_config = TrainConfig()
     model = build_detector(config)
     model.eval()
-    frame = [_frame(rng, 100)]
+    channels = input_channels(config)
+    frame = [_frame(rng, 100, channels)]
     with torch.no_grad():
         infer_ms = _times_s(lambda: model(frame), frames, 5) * 1e3
     model.train()
     batch = [
         (
-            _frame(rng, 40 + 40 * i),
+            _frame(rng, 40 + 40 * i, channels),
             {
                 "boxes": torch.tensor([[40.0 + 40 * i, 80.0, 100.0 + 40 * i, 120.0]]),
                 "labels": torch.tensor([1]),
@@ -133,6 +138,7 @@ def run_vision_bench(
     result: dict[str, Any] = {
         "load_average_1min": round(load_1min, 2),
         "backbone": config.backbone,
+        "inputs": config.inputs,
         "network_input_px": [config.max_size_px, config.min_size_px],
         "frame_px": [FRAME_W, FRAME_H],
         "frames": frames,

@@ -2,8 +2,9 @@
 paper (``vision.detector``), trained on dataset folders and scored on one.
 
 ``tether vision train --data DIR [--data DIR2 ...] --out model.pt [--device cpu|cuda]
-[--epochs N] [--batch-size N]`` trains a fresh detector (progress on stderr) and writes the
-model with its detector and training configs, the datasets' manifests and the loss history.
+[--epochs N] [--batch-size N] [--inputs rgbd|rgb]`` trains a fresh detector (progress on
+stderr) and writes the model with its detector and training configs, the datasets' manifests
+and the loss history.
 
 ``tether vision eval --model model.pt --data DIR [--json]`` prints AP50 and the median and
 90th percentile of the yaw error of the grasps it found.
@@ -36,6 +37,12 @@ def add_model_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--epochs", type=int, help="passes over the data (default: the config's)")
     train.add_argument("--batch-size", type=int, help="images per step (default: the config's)")
     train.add_argument("--seed", type=int, default=0, help="seed of the weights and the data")
+    train.add_argument(
+        "--inputs",
+        choices=("rgbd", "rgb"),
+        default="rgbd",
+        help="colour and inverse depth (rgbd), or colour alone as in the paper (rgb)",
+    )
     train.add_argument("--threads", type=int, default=1, help=THREADS_HELP)
     train.add_argument("--json", action="store_true", help="print the summary as JSON")
     train.set_defaults(run=run_train)
@@ -56,6 +63,7 @@ def _positive(name: str, value: int | None) -> None:
 
 
 def run_train(args: argparse.Namespace) -> int:
+    from vision.detector import DetectorConfig
     from vision.training import TrainConfig, train
 
     _positive("--epochs", args.epochs)
@@ -69,7 +77,8 @@ def run_train(args: argparse.Namespace) -> int:
         "seed": args.seed,
     }
     config = TrainConfig.model_validate({k: v for k, v in overrides.items() if v is not None})
-    summary = train(args.data, args.out, config, progress=True)
+    detector = DetectorConfig(inputs=args.inputs)
+    summary = train(args.data, args.out, config, progress=True, detector_config=detector)
     if args.json:
         print(json.dumps(summary.to_json()))
     else:
