@@ -1,0 +1,104 @@
+"""The grasp servo's law on synthetic detections: it reaches the pre-grasp pose of a grasp
+it sees, follows the mechanism when it moves, and holds (then gives up) without a detection,
+depth or frame, never moving its goal on a guess."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drivers.spatial import pose_error, so3_exp
+from tests.vision.plane_scene import DOWN, K, demo_views, depth_image, grasp_at, label
+from vision.evaluation import ImageDetections
+from vision.grasp_target import calibrate_offset
+from vision.servo_law import GraspServo, ServoConfig, ServoStatus, standoff, twist_toward
+
+#: The wrist camera on the hand: 12 cm back along the approach, 5 cm to the side.
+TCP_T_CAMERA = np.eye(4)
+TCP_T_CAMERA[:3, 3] = [0.05, 0.0, -0.12]
+DT_S = 1.0 / 15.0  # camera rate
+
+
+def _detections(grasp: np.ndarray, camera: np.ndarray) -> ImageDetections:
+    seen = label(grasp, camera)
+    if seen is None:
+        return ImageDetections.empty()
+    box, yaw = seen
+    return ImageDetections(np.array([box.xyxy]), np.array([0.9]), np.array([yaw]))
+
+
+def _integrate(tcp: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    moved = tcp.copy()
+    moved[:3, 3] += twist[:3] * DT_S
+    moved[:3, :3] = so3_exp(twist[3:] * DT_S) @ tcp[:3, :3]
+    return moved
+
+
+def _start(truth: np.ndarray) -> np.ndarray:
+    tcp = standoff(truth, 0.10)
+    tcp[:3, 3] += [0.05, -0.04, 0.06]
+    tcp[:3, :3] = so3_exp([0.0, 0.0, 0.4]) @ tcp[:3, :3]
+    return tcp
+
+
+def test_the_servo_reaches_the_pregrasp_and_follows_a_moved_mechanism() -> None:
+    servo = GraspServo(calibrate_offset(demo_views(12)), DOWN)
+    truth = grasp_at(-30.0)
+    tcp = _start(truth)
+    statuses = []
+    for i in range(int(20 / DT_S)):
+        if i == int(1 / DT_S):
+            truth = grasp_at(-10.0, (0.64, 0.0))  # the lock moved: 4.5 cm, 20°
+        camera = tcp @ TCP_T_CAMERA
+        step = servo.step(i * DT_S, tcp, camera, K, _detections(truth, camera), depth_image(camera))
+        statuses.append(step.status)
+        assert np.linalg.norm(step.twist[:3]) <= servo.config.max_speed_m_s + 1e-12
+        assert np.linalg.norm(step.twist[3:]) <= servo.config.max_turn_rad_s + 1e-12
+        if step.status is ServoStatus.REACHED:
+            break
+        tcp = _integrate(tcp, step.twist)
+    assert statuses[-1] is ServoStatus.REACHED and len(statuses) * DT_S > 1.0
+    assert set(statuses) == {ServoStatus.TRACKING, ServoStatus.REACHED}
+    error = pose_error(standoff(truth, 0.10), tcp)
+    assert np.linalg.norm(error[:3]) < 0.006 and np.linalg.norm(error[3:]) < 0.04
+
+
+def test_without_a_detection_depth_or_frame_it_holds_then_gives_up() -> None:
+    config = ServoConfig(give_up_s=1.0)
+    servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
+    truth = grasp_at(0.0)
+    tcp = _start(truth)
+    camera = tcp @ TCP_T_CAMERA
+    first = servo.step(0.0, tcp, camera, K, _detections(truth, camera), depth_image(camera))
+    assert first.status is ServoStatus.TRACKING and np.linalg.norm(first.twist) > 0
+    assert first.goal is not None
+    goal = first.goal.copy()
+    nothing = ImageDetections.empty()
+    weak = _detections(truth, camera)
+    weak = ImageDetections(weak.boxes, np.array([0.2]), weak.yaws_rad)
+    holed = np.full_like(depth_image(camera), np.nan)
+    frames = [
+        (0.1, nothing, depth_image(camera), ServoStatus.NO_DETECTION),
+        (0.3, weak, depth_image(camera), ServoStatus.NO_DETECTION),
+        (0.5, _detections(truth, camera), holed, ServoStatus.NO_DEPTH),
+        (0.8, None, None, ServoStatus.CAMERA_SILENT),
+        (1.2, nothing, depth_image(camera), ServoStatus.GAVE_UP),  # held 1.1 s > 1.0 s
+    ]
+    for now, detections, depth, expected in frames:
+        step = servo.step(now, tcp, camera, K, detections, depth)
+        assert step.status is expected
+        assert np.array_equal(step.twist, np.zeros(6))
+        assert step.goal is not None and np.array_equal(step.goal, goal)  # a hold keeps it
+    again = servo.step(1.3, tcp, camera, K, _detections(truth, camera), depth_image(camera))
+    assert again.status is ServoStatus.TRACKING  # a detection ends the hold
+
+
+def test_the_twist_is_capped_keeping_its_direction() -> None:
+    config = ServoConfig()
+    target = np.eye(4)
+    target[:3, 3] = [0.3, 0.4, 0.0]  # 0.5 m away
+    twist = twist_toward(target, np.eye(4), config)
+    assert np.allclose(twist[:3], [0.06, 0.08, 0.0]) and np.allclose(twist[3:], 0.0)
+    near = np.eye(4)
+    near[:3, 3] = [0.01, 0.0, 0.0]
+    assert twist_toward(near, np.eye(4), config)[0] == pytest.approx(0.015)

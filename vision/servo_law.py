@@ -1,0 +1,177 @@
+"""The grasp servo's law and its state per camera frame (augmentation paper, Sec. IV): each
+frame's best detection gives a grasp pose (``vision.grasp_target``), the goal follows it
+through a low-pass filter, and the TCP is driven toward the pre-grasp pose, ``standoff_m``
+back along the grasp's approach, by a twist proportional to the pose error and capped in
+speed. The last metres to the grasp itself are the caller's: the camera is too near to see
+the knob there.
+
+Nothing in the law acts on a frame it cannot trust. A frame without a detection above
+``min_score``, a box whose centre has no depth, or a silent camera gives a zero twist (hold)
+and the status says why; after ``give_up_s`` of holding the status is ``gave_up``, and the
+caller stops. A hold never moves the goal, so the arm never lunges at a guess.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field
+
+from drivers.schema import Finite, Model
+from drivers.spatial import pose_error, so3_exp
+from vision.evaluation import ImageDetections
+from vision.grasp_target import GraspOffset, grasp_pose
+from vision.labels import Box
+
+FloatArray = NDArray[np.float64]
+Positive = Annotated[Finite, Field(gt=0.0)]
+Fraction = Annotated[Finite, Field(gt=0.0, le=1.0)]
+
+
+class ServoConfig(Model):
+    """Gains, limits and patience of the grasp servo."""
+
+    #: Proportional gain on the pose error [1/s]: the error falls by e in 1/gain seconds.
+    gain_per_s: Positive = 1.5
+    max_speed_m_s: Positive = 0.10
+    max_turn_rad_s: Positive = 0.6
+    #: The pre-grasp pose the servo drives to: the grasp backed off along its approach [m].
+    standoff_m: Annotated[Finite, Field(ge=0.0, le=0.5)] = 0.10
+    #: Reached when the TCP is this near the pre-grasp pose [m, rad].
+    reached_m: Positive = 0.004
+    reached_rad: Positive = 0.03
+    #: Detections scoring less are none.
+    min_score: Fraction = 0.5
+    #: Weight of a new grasp estimate in the goal (1: take each frame's as it is).
+    goal_alpha: Fraction = 0.5
+    #: Holding longer than this (no detection, no depth, no frame) gives up [s].
+    give_up_s: Positive = 3.0
+
+
+class ServoStatus(enum.StrEnum):
+    TRACKING = "tracking"
+    REACHED = "reached"
+    NO_DETECTION = "no_detection"
+    NO_DEPTH = "no_depth"
+    CAMERA_SILENT = "camera_silent"
+    GAVE_UP = "gave_up"
+
+
+HOLDING = frozenset({ServoStatus.NO_DETECTION, ServoStatus.NO_DEPTH, ServoStatus.CAMERA_SILENT})
+
+
+@dataclass(frozen=True)
+class ServoStep:
+    """What one frame gave: the status, the twist to send (6,) [m/s, rad/s] in the base
+    frame (zero while holding), the filtered grasp goal (4, 4) or None before the first."""
+
+    status: ServoStatus
+    twist: FloatArray
+    goal: FloatArray | None
+
+
+def twist_toward(target: Any, current: Any, config: ServoConfig) -> FloatArray:
+    """gain × pose error, the linear part capped at ``max_speed_m_s`` and the angular at
+    ``max_turn_rad_s`` (each scaled as a whole, so the direction is kept)."""
+    twist = config.gain_per_s * pose_error(
+        np.asarray(target, dtype=np.float64), np.asarray(current, dtype=np.float64)
+    )
+    for part, cap in ((slice(0, 3), config.max_speed_m_s), (slice(3, 6), config.max_turn_rad_s)):
+        norm = float(np.linalg.norm(twist[part]))
+        if norm > cap:
+            twist[part] *= cap / norm
+    return twist
+
+
+def standoff(grasp: Any, distance_m: float) -> FloatArray:
+    """The grasp pose (4, 4) moved ``distance_m`` back along its approach (its z)."""
+    pose = np.array(grasp, dtype=np.float64)
+    pose[:3, 3] -= distance_m * pose[:3, 2]
+    return pose
+
+
+def blend(goal: FloatArray, estimate: FloatArray, alpha: float) -> FloatArray:
+    """``alpha`` of the way from ``goal`` to ``estimate`` (4, 4): positions linearly, the
+    rotation along the geodesic."""
+    out = np.array(goal)
+    out[:3, 3] += alpha * (estimate[:3, 3] - goal[:3, 3])
+    error = pose_error(estimate, goal)[3:]
+    out[:3, :3] = so3_exp(alpha * error) @ goal[:3, :3]
+    return out
+
+
+def best_detection(detections: ImageDetections, min_score: float) -> int | None:
+    """Index of the highest-scoring detection at or above ``min_score``, or None."""
+    if len(detections.scores) == 0:
+        return None
+    best = int(np.argmax(detections.scores))
+    return best if detections.scores[best] >= min_score else None
+
+
+class GraspServo:
+    """The servo's state across frames (see the module). ``step`` per camera frame."""
+
+    def __init__(
+        self,
+        offset: GraspOffset,
+        approach_base: Any,
+        config: ServoConfig | None = None,
+    ) -> None:
+        self.offset = offset
+        self.approach = np.asarray(approach_base, dtype=np.float64)
+        self.config = config or ServoConfig()
+        self.goal: FloatArray | None = None
+        self._holding_since_s: float | None = None
+
+    def step(
+        self,
+        now_s: float,
+        base_T_tcp: Any,
+        base_T_camera: Any | None = None,
+        camera_matrix: Any | None = None,
+        detections: ImageDetections | None = None,
+        depth_m: Any | None = None,
+    ) -> ServoStep:
+        """One frame: its detections and depth, where the camera was when it was taken,
+        and the TCP now. Without a frame (``detections`` None) the camera is silent."""
+        tcp = np.asarray(base_T_tcp, dtype=np.float64)
+        if detections is None:
+            return self._hold(now_s, ServoStatus.CAMERA_SILENT)
+        best = best_detection(detections, self.config.min_score)
+        if best is None:
+            return self._hold(now_s, ServoStatus.NO_DETECTION)
+        box = Box(*(float(v) for v in detections.boxes[best]))
+        estimate = grasp_pose(
+            box,
+            float(detections.yaws_rad[best]),
+            depth_m,
+            camera_matrix,
+            base_T_camera,
+            self.approach,
+            self.offset,
+            closing_hint_base=tcp[:3, 1],
+        )
+        if estimate is None:
+            return self._hold(now_s, ServoStatus.NO_DEPTH)
+        self._holding_since_s = None
+        alpha = self.config.goal_alpha
+        self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)
+        target = standoff(self.goal, self.config.standoff_m)
+        error = pose_error(target, tcp)
+        if (
+            np.linalg.norm(error[:3]) < self.config.reached_m
+            and np.linalg.norm(error[3:]) < self.config.reached_rad
+        ):
+            return ServoStep(ServoStatus.REACHED, np.zeros(6), self.goal)
+        return ServoStep(ServoStatus.TRACKING, twist_toward(target, tcp, self.config), self.goal)
+
+    def _hold(self, now_s: float, why: ServoStatus) -> ServoStep:
+        if self._holding_since_s is None:
+            self._holding_since_s = now_s
+        if now_s - self._holding_since_s > self.config.give_up_s:
+            return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), self.goal)
+        return ServoStep(why, np.zeros(6), self.goal)
