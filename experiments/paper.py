@@ -54,3 +54,12 @@ AUG_CHAIN: dict[tuple[str, str], tuple[int | None, int | None]] = {
     ("ours", "chain_lock_2"): (9, 10),
     ("ours", "chain_lock_3"): (9, 10),
 }
+
+#: Augmentation paper, Table I (grasping a lock moved during the approach, 10 trials per
+#: lock): ours 10/10 on locks 1-3; SIFT-based visual servoing 3/10 on lock 1; "w/o
+#: augmentation" 0/10 (the text gives lock 1's cells only for the baselines).
+AUG_GRASP: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    **{("ours", f"latch_lock_{i}"): (10, 10) for i in range(1, 4)},
+    ("sift", "latch_lock_1"): (3, 10),
+    ("wo_aug", "latch_lock_1"): (0, 10),
+}

@@ -41,6 +41,14 @@ class SimulationControl(ABC):
         """Replace the scene (a name or a spec-file path). Raises ValueError naming a bad scene."""
 
     @abstractmethod
+    def move_mechanism(self, dx_m: float, dy_m: float, dyaw_rad: float) -> list[float]:
+        """Move the mechanism across the table as a person would mid-trial: turned
+        ``dyaw_rad`` about the vertical through its grasp, then shifted (``dx_m``, ``dy_m``)
+        (``sim.mechanisms.placement``); a reset puts it back. Returns the grasp's new
+        position [m]. Raises ValueError naming a bad move, a scene without a mechanism, or
+        the hand touching it."""
+
+    @abstractmethod
     def ground_truth(self) -> dict[str, object]:
         """Mechanism state known only to the simulator (joint positions, ``is_open``, ...)."""
 

@@ -32,7 +32,6 @@ import logging
 import math
 import re
 import time
-from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,7 +41,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.client import ClientError, TetherClient
-from controller.streams import RobotState
 from drivers.panda.ik import solve_ik
 from drivers.panda.kinematics import flange_pose
 from drivers.spatial import quat_xyzw_from_matrix, rotation_error, so3_exp, so3_log
@@ -51,6 +49,7 @@ from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_pos
 from vision.dataset import DatasetWriter
 from vision.grasp_demo import GraspDemonstration
 from vision.labels import Box, grasp_yaw_rad, project_box
+from vision.state_history import StateHistory
 
 log = logging.getLogger(__name__)
 
@@ -70,8 +69,6 @@ MIN_LEG_S = 0.25
 #: About this many frames fall in one leg, at the sim camera's 15 Hz: a waypoint per five
 #: images keeps every view a fresh one.
 IMAGES_PER_WAYPOINT = 5
-#: A frame is labelled from the state nearest its exposure; none within this is a gap [s].
-MAX_STATE_GAP_S = 0.006
 #: Joint 7's range the views keep to [rad]: the Panda's ±2.897 less room for the tracking.
 WRIST_RANGE_RAD = 2.3
 #: A view is kept only where the arm reaches it with every joint this far inside its limits
@@ -448,7 +445,7 @@ class _Sweep:
         with self.client.subscribe_state(capacity=20_000) as states:
             skill_id = self.client.start_skill(sweep_spec(waypoints, posture))
             started_s = self.client.state(timeout_s=5.0).time_s
-            history = _StateHistory()
+            history = StateHistory()
             while self.summary.images < quota:
                 try:
                     frame = self.feed.frame(timeout_s=FRAME_TIMEOUT_S)
@@ -501,27 +498,6 @@ class _Sweep:
     def _failed(self, reason: str) -> None:
         self.summary.failed_sweeps += 1
         self.summary.count_failure(reason)
-
-
-class _StateHistory:
-    """The recent states' device times and end-effector poses, to look a frame's up."""
-
-    def __init__(self) -> None:
-        self.times: deque[float] = deque(maxlen=5000)
-        self.poses: deque[NDArray[np.float64]] = deque(maxlen=5000)
-
-    def extend(self, states: Iterable[RobotState]) -> None:
-        for state in states:
-            self.times.append(state.time_s)
-            self.poses.append(state.ee_pose)
-
-    def at(self, time_s: float) -> NDArray[np.float64] | None:
-        """The pose of the state nearest ``time_s``, or None without one close enough."""
-        if not self.times:
-            return None
-        times = np.fromiter(self.times, dtype=np.float64)
-        i = int(np.argmin(np.abs(times - time_s)))
-        return self.poses[i] if abs(times[i] - time_s) <= MAX_STATE_GAP_S else None
 
 
 def _posture(posture_rad: NDArray[np.float64] | None) -> dict[str, list[float]]:

@@ -40,10 +40,14 @@ class ServoConfig(Model):
     max_speed_m_s: Positive = 0.10
     max_turn_rad_s: Positive = 0.6
     #: The pre-grasp pose the servo drives to: the grasp backed off along its approach [m].
-    standoff_m: Annotated[Finite, Field(ge=0.0, le=0.5)] = 0.10
-    #: Reached when the TCP is this near the pre-grasp pose [m, rad].
+    #: 0.15 puts the wrist camera (8 cm behind the TCP, 6.5 cm aside) 0.24 m from the grasp,
+    #: inside the distances the detector was trained on (0.22–0.40 m, ``vision.cone``).
+    standoff_m: Annotated[Finite, Field(ge=0.0, le=0.5)] = 0.15
+    #: Reached when the TCP is this near the pre-grasp pose [m, rad] on this many frames in
+    #: a row (a third of a second at 15 Hz): a goal that still moves is not reached.
     reached_m: Positive = 0.004
     reached_rad: Positive = 0.03
+    settle_frames: Annotated[int, Field(ge=1, le=100)] = 5
     #: Detections scoring less are none.
     min_score: Fraction = 0.5
     #: Weight of a new grasp estimate in the goal (1: take each frame's as it is).
@@ -75,16 +79,20 @@ class ServoStep:
 
 
 def twist_toward(target: Any, current: Any, config: ServoConfig) -> FloatArray:
-    """gain × pose error, the linear part capped at ``max_speed_m_s`` and the angular at
-    ``max_turn_rad_s`` (each scaled as a whole, so the direction is kept)."""
-    twist = config.gain_per_s * pose_error(
-        np.asarray(target, dtype=np.float64), np.asarray(current, dtype=np.float64)
-    )
+    """gain × pose error, capped (``cap_twist``)."""
+    error = pose_error(np.asarray(target, dtype=np.float64), np.asarray(current, dtype=np.float64))
+    return cap_twist(config.gain_per_s * error, config)
+
+
+def cap_twist(twist: Any, config: ServoConfig) -> FloatArray:
+    """The twist (6,) with its linear part capped at ``max_speed_m_s`` and its angular at
+    ``max_turn_rad_s``, each scaled as a whole, so the direction is kept."""
+    out = np.array(twist, dtype=np.float64)
     for part, cap in ((slice(0, 3), config.max_speed_m_s), (slice(3, 6), config.max_turn_rad_s)):
-        norm = float(np.linalg.norm(twist[part]))
+        norm = float(np.linalg.norm(out[part]))
         if norm > cap:
-            twist[part] *= cap / norm
-    return twist
+            out[part] *= cap / norm
+    return out
 
 
 def standoff(grasp: Any, distance_m: float) -> FloatArray:
@@ -126,6 +134,7 @@ class GraspServo:
         self.config = config or ServoConfig()
         self.goal: FloatArray | None = None
         self._holding_since_s: float | None = None
+        self._settled = 0
 
     def step(
         self,
@@ -162,10 +171,12 @@ class GraspServo:
         self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)
         target = standoff(self.goal, self.config.standoff_m)
         error = pose_error(target, tcp)
-        if (
+        near = (
             np.linalg.norm(error[:3]) < self.config.reached_m
             and np.linalg.norm(error[3:]) < self.config.reached_rad
-        ):
+        )
+        self._settled = self._settled + 1 if near else 0
+        if self._settled >= self.config.settle_frames:
             return ServoStep(ServoStatus.REACHED, np.zeros(6), self.goal)
         return ServoStep(ServoStatus.TRACKING, twist_toward(target, tcp, self.config), self.goal)
 

@@ -34,6 +34,7 @@ from sim.backends._world_device import WorldAttachment
 from sim.control import START_POSES, SimulationControl
 from sim.free_start import free_start_q
 from sim.grasp_teacher import GraspTeacher
+from sim.mechanisms.placement import move_mechanism
 from sim.rig.hand import flange_to_ee
 from sim.rig.names import RigNames
 from sim.teacher import Teacher
@@ -259,6 +260,15 @@ class SimArm(Arm, SimulationControl):
         if self._teacher is not None:
             self._teacher.detach()
             self._teacher = None
+
+    def move_mechanism(self, dx_m: float, dy_m: float, dyaw_rad: float) -> list[float]:
+        world = self.world
+        mechanism = world.scene.mechanism
+        if mechanism is None:
+            raise ValueError(f"scene {world.scene.name!r} has no mechanism to move")
+        with world.lock:
+            grasp = move_mechanism(world.model, world.data, mechanism, dx_m, dy_m, dyaw_rad)
+        return [float(v) for v in grasp]
 
     def ground_truth(self) -> dict[str, object]:
         world = self.world

@@ -163,7 +163,10 @@ class Cabinet(Mechanism):
         p = self.params
         rgba = p.appearance
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
+            name=self.full("mount"),
+            pos=list(p.pose.transform()[:3, 3]),
+            quat=p.pose.quat_wxyz(),
+            mocap=True,  # a person may move it mid-trial (sim.mechanisms.placement)
         )
         centres = p.centres_m()
         frames = {

@@ -134,7 +134,10 @@ class ChainLock(Mechanism):
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
+            name=self.full("mount"),
+            pos=list(p.pose.transform()[:3, 3]),
+            quat=p.pose.quat_wxyz(),
+            mocap=True,  # a person may move it mid-trial (sim.mechanisms.placement)
         )
         frame = {"pos": [0.0, 0.0, p.height_m], "quat": quat_wxyz_from_matrix(_SLIT_AXES)}
         plate = mount.add_body(name=self.full("plate"), **frame)

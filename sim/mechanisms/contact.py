@@ -49,11 +49,13 @@ def add_wall_pair(
 
 #: The grasped knob touches the finger pads only, frictionless (its priority sets condim 1
 #: over the pads' 4): the weld holds the knob, the pads only keep the fingers on its surface
-#: for the camera. That cuts a grasp's constraint rows from 16 to 4.
+#: for the camera. That cuts a grasp's constraint rows from 16 to 4. Without the weld (a
+#: free start) the knob takes the pads' friction instead (sim/mechanisms/grasp.py).
+KNOB_CONDIM = 1
 KNOB_CONTACT: dict[str, object] = {
     "contype": 0,
     "conaffinity": BIT_HAND,
-    "condim": 1,
+    "condim": KNOB_CONDIM,
     "priority": 1,
     "solref": [0.005, 1.0],  # stiff like the walls: the squeezing pads sink < 0.2 mm
     "solimp": [0.95, 0.99, 0.001, 0.5, 2.0],

@@ -96,7 +96,10 @@ class DrawerHandle(Mechanism):
     def attach(self, spec: mujoco.MjSpec) -> None:
         p = self.params
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
+            name=self.full("mount"),
+            pos=list(p.pose.transform()[:3, 3]),
+            quat=p.pose.quat_wxyz(),
+            mocap=True,  # a person may move it mid-trial (sim.mechanisms.placement)
         )
         center_z = p.plinth_m + RAIL_WIDTH_M + p.drawer.height_m / 2
         frame = {"pos": [0.0, 0.0, center_z], "quat": TOWARD_ROBOT_WXYZ}

@@ -1,5 +1,10 @@
 """The known grasp every trial starts from: fingers closed on the knob, then a weld.
 
+A trial that starts with the hand free (a grasp demonstration, visual augmentation, the
+servo) has no weld: whatever the fingers then hold, they hold by friction. So the knob's
+contact with the pads is set with the start: frictionless (``KNOB_CONTACT``, condim 1) under
+the weld, the pads' own friction (condim 4, ``PAD_FRICTION``) when free.
+
 A finger grasp alone slips 0.6–0.9 mm under 30 N (docs/architecture.md) and lets the knob spin
 between the pads while the bolt turns, so the grasp is made rigid with a weld equality
 between the hand and the grasped body. It is activated only once both finger pads touch the
@@ -14,6 +19,8 @@ import mujoco
 import numpy as np
 
 from sim.mechanisms.base import Grasp, Mechanism
+from sim.mechanisms.contact import KNOB_CONDIM
+from sim.rig.hand import PAD_FRICTION
 from sim.rig.names import RigNames
 from sim.rig.transforms import quat_wxyz_from_axis_angle
 
@@ -92,6 +99,29 @@ def _open_fingers(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     data.ctrl[actuator] = widest_m
 
 
+def set_knob_friction(model: mujoco.MjModel, mechanism: Mechanism, physical: bool) -> None:
+    """The grasped knob's contact with the pads: with friction (``physical``, a grasp that
+    holds by itself) or frictionless beside the weld (see the module). The knob's contact
+    priority makes its condim and friction the pair's."""
+    geom = model.geom(mechanism.full(mechanism.grasp_geom)).id
+    if physical:
+        model.geom_condim[geom] = 4
+        model.geom_friction[geom] = PAD_FRICTION
+    else:
+        model.geom_condim[geom] = KNOB_CONDIM
+
+
+def fingers_touching(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> set[int]:
+    """The finger bodies (ids) in contact with ``body`` now."""
+    fingers = {model.body(f).id for f in RigNames.FINGERS}
+    touching: set[int] = set()
+    for contact in data.contact[: data.ncon]:
+        bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
+        if body in bodies:
+            touching |= bodies & fingers
+    return touching
+
+
 class GraspSetup:
     """``prepare(model, data)`` for a scene: close the fingers on the knob, then weld."""
 
@@ -106,8 +136,10 @@ class GraspSetup:
         site = data.site_xpos[model.site(self.mechanism.full(self.mechanism.grasp_site)).id]
         if np.linalg.norm(ee - site) > AT_GRASP_M:
             data.eq_active[model.equality(GRASP_EQUALITY).id] = False
+            set_knob_friction(model, self.mechanism, physical=True)
             _open_fingers(model, data)
             return
+        set_knob_friction(model, self.mechanism, physical=False)
         fingers = [model.body(f).id for f in RigNames.FINGERS]
         width = self.mechanism.knob_width_m
         for joint, finger in zip(RigNames.FINGER_JOINTS, fingers, strict=True):
@@ -115,24 +147,13 @@ class GraspSetup:
             data.qpos[model.joint(joint).qposadr[0]] = max(opening, 0.0)
         mujoco.mj_forward(model, data)
         knob = model.body(self.mechanism.full(self.mechanism.grasp_body)).id
-        touching = self._fingers_touching(model, data, fingers, knob)
+        touching = fingers_touching(model, data, knob)
         if touching != set(fingers):
             raise RuntimeError(
                 f"{self.mechanism.name}: the fingers did not close on the knob "
                 f"({len(touching)} of 2 touch); the grasp pose is off"
             )
         self._weld(model, data, knob)
-
-    @staticmethod
-    def _fingers_touching(
-        model: mujoco.MjModel, data: mujoco.MjData, fingers: list[int], knob: int
-    ) -> set[int]:
-        touching = set()
-        for contact in data.contact[: data.ncon]:
-            bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
-            if knob in bodies:
-                touching |= bodies & set(fingers)
-        return touching
 
     @staticmethod
     def _weld(model: mujoco.MjModel, data: mujoco.MjData, knob: int) -> None:

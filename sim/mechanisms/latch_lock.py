@@ -289,7 +289,10 @@ class LatchLock(Mechanism):
             add_material(spec, self.full("body"), finish) if finish is not None else ""
         )
         mount = spec.worldbody.add_body(
-            name=self.full("mount"), pos=list(p.pose.transform()[:3, 3]), quat=p.pose.quat_wxyz()
+            name=self.full("mount"),
+            pos=list(p.pose.transform()[:3, 3]),
+            quat=p.pose.quat_wxyz(),
+            mocap=True,  # a person may move it mid-trial (sim.mechanisms.placement)
         )
         # The lock frame: x to the robot's left, y toward the robot, bolt axis at the origin.
         frame = {

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.mechanisms.base import Mechanism
-from sim.mechanisms.grasp import GRASP_EQUALITY
+from sim.mechanisms.grasp import GRASP_EQUALITY, fingers_touching
 
 
 def _pose(pos: NDArray[np.float64], mat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -50,7 +50,8 @@ class MechanismState:
         return _pose(data.site_xpos[self.grasp_site], data.site_xmat[self.grasp_site])
 
     def truth(self, data: mujoco.MjData) -> dict[str, object]:
-        """Ground truth as plain data: joints, ``is_open``, the grasp frame, the grasp weld."""
+        """Ground truth as plain data: joints, ``is_open``, the grasp frame, the grasp weld,
+        and how many fingers touch the grasped body."""
         q = self.q(data)
         return {
             "mechanism": self.mechanism.name,
@@ -59,6 +60,7 @@ class MechanismState:
             "is_open": self.mechanism.is_open(q),
             "grasp_frame": self.grasp_frame(data).tolist(),
             "grasped": bool(data.eq_active[self.grasp_equality]),
+            "fingers_on_knob": len(fingers_touching(self.model, data, self.grasp_body)),
         }
 
     # -- kinematics at any joint state (a scratch copy; the live data is untouched) ----------

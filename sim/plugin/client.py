@@ -112,6 +112,13 @@ class SimClient:
             "sim/demonstrator", spb.DemonstratorRequest(), spb.DemonstratorReply
         )
 
+    def move(self, dx_m: float, dy_m: float, dyaw_deg: float) -> spb.MoveReply:
+        """Move the mechanism across the table, as a person pushing it aside mid-trial
+        (``sim/move``); a reset puts it back."""
+        request = spb.MoveRequest(dx_m=dx_m, dy_m=dy_m, dyaw_deg=dyaw_deg)
+        reply: spb.MoveReply = self.client.call("sim/move", request, spb.MoveReply)
+        return reply
+
     def ground_truth(self) -> spb.GroundTruthReply:
         """The simulator's mechanism state. For experiments judging success; a policy must
         never read it (it sees what a real robot sees)."""

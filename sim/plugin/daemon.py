@@ -9,6 +9,7 @@ experiments judging success; a policy never reads it.
 
 from __future__ import annotations
 
+import math
 import secrets
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
@@ -24,6 +25,7 @@ from drivers.schema import validate
 from drivers.spec_error import SpecError
 from sim.appearance.look import AppearanceOptions
 from sim.control import START_POSES, SimulationControl
+from sim.mechanisms.placement import MAX_SHIFT_M, MAX_TURN_RAD
 from sim.plugin import sim_pb2 as spb
 from sim.plugin.services import SIM_SERVICES
 from sim.world import Pace
@@ -118,6 +120,7 @@ class SimPlugin(DaemonPlugin):
             "sim/demonstrator": (services.demonstrator, "quick"),
             "sim/ground_truth": (services.ground_truth, "quick"),
             "sim/appearance": (services.appearance, "slow"),
+            "sim/move": (services.move, "quick"),
         }
         return {
             name: Service(handler, SIM_SERVICES[name][0], lane)  # type: ignore[arg-type]
@@ -250,6 +253,32 @@ class _SimServices:
             ],
         )
 
+    def move(self, request: spb.MoveRequest) -> spb.MoveReply:
+        """Move the mechanism across the table (``SimulationControl.move_mechanism``), on
+        the loop's thread between ticks; the robot's command goes on."""
+        limits = {
+            "dx_m": (request.dx_m, MAX_SHIFT_M),
+            "dy_m": (request.dy_m, MAX_SHIFT_M),
+            "dyaw_deg": (request.dyaw_deg, math.degrees(MAX_TURN_RAD)),
+        }
+        for name, (value, limit) in limits.items():
+            if not math.isfinite(value) or abs(value) > limit:
+                raise RequestError(name, f"{value} is not a finite move within ±{limit:g}")
+        sim = self.plugin.sim
+
+        def move(loop: ControlLoop) -> spb.MoveReply:
+            loop.lease.command(request.client)
+            try:
+                grasp = sim.move_mechanism(
+                    request.dx_m, request.dy_m, math.radians(request.dyaw_deg)
+                )
+            except ValueError as exc:  # no mechanism, or the hand on it
+                raise RequestError("move", str(exc)) from None
+            return spb.MoveReply(grasp_position_m=grasp)
+
+        reply: spb.MoveReply = self.loop.call(move, LOOP_TIMEOUT_S)
+        return reply
+
     def ground_truth(self, request: spb.GroundTruthRequest) -> spb.GroundTruthReply:
         truth: dict[str, Any] = self.plugin.sim.ground_truth()
         frame = truth.get("grasp_frame") or []
@@ -262,6 +291,7 @@ class _SimServices:
             is_open=bool(truth.get("is_open", False)),
             grasp_frame=[float(v) for row in frame for v in row],
             grasped=bool(truth.get("grasped", False)),
+            fingers_on_knob=int(truth.get("fingers_on_knob", 0)),
         )
 
     def appearance(self, request: spb.AppearanceRequest) -> spb.AppearanceReply:

@@ -13,4 +13,5 @@ SIM_SERVICES: dict[str, tuple[type[Message], type[Message]]] = {
     "sim/demonstrator": (spb.DemonstratorRequest, spb.DemonstratorReply),
     "sim/ground_truth": (spb.GroundTruthRequest, spb.GroundTruthReply),
     "sim/appearance": (spb.AppearanceRequest, spb.AppearanceReply),
+    "sim/move": (spb.MoveRequest, spb.MoveReply),
 }

@@ -159,6 +159,24 @@ class DemonstratorReply(_message.Message):
     events: _containers.RepeatedCompositeFieldContainer[DemonstratorEvent]
     def __init__(self, active: _Optional[bool] = ..., done: _Optional[bool] = ..., opened: _Optional[bool] = ..., events: _Optional[_Iterable[_Union[DemonstratorEvent, _Mapping]]] = ...) -> None: ...
 
+class MoveRequest(_message.Message):
+    __slots__ = ("dx_m", "dy_m", "dyaw_deg", "client")
+    DX_M_FIELD_NUMBER: _ClassVar[int]
+    DY_M_FIELD_NUMBER: _ClassVar[int]
+    DYAW_DEG_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    dx_m: float
+    dy_m: float
+    dyaw_deg: float
+    client: str
+    def __init__(self, dx_m: _Optional[float] = ..., dy_m: _Optional[float] = ..., dyaw_deg: _Optional[float] = ..., client: _Optional[str] = ...) -> None: ...
+
+class MoveReply(_message.Message):
+    __slots__ = ("grasp_position_m",)
+    GRASP_POSITION_M_FIELD_NUMBER: _ClassVar[int]
+    grasp_position_m: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, grasp_position_m: _Optional[_Iterable[float]] = ...) -> None: ...
+
 class GroundTruthRequest(_message.Message):
     __slots__ = ("client",)
     CLIENT_FIELD_NUMBER: _ClassVar[int]
@@ -166,7 +184,7 @@ class GroundTruthRequest(_message.Message):
     def __init__(self, client: _Optional[str] = ...) -> None: ...
 
 class GroundTruthReply(_message.Message):
-    __slots__ = ("scene", "time_s", "mechanism", "type", "joints", "is_open", "grasp_frame", "grasped")
+    __slots__ = ("scene", "time_s", "mechanism", "type", "joints", "is_open", "grasp_frame", "grasped", "fingers_on_knob")
     class JointsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -182,6 +200,7 @@ class GroundTruthReply(_message.Message):
     IS_OPEN_FIELD_NUMBER: _ClassVar[int]
     GRASP_FRAME_FIELD_NUMBER: _ClassVar[int]
     GRASPED_FIELD_NUMBER: _ClassVar[int]
+    FINGERS_ON_KNOB_FIELD_NUMBER: _ClassVar[int]
     scene: str
     time_s: float
     mechanism: str
@@ -190,4 +209,5 @@ class GroundTruthReply(_message.Message):
     is_open: bool
     grasp_frame: _containers.RepeatedScalarFieldContainer[float]
     grasped: bool
-    def __init__(self, scene: _Optional[str] = ..., time_s: _Optional[float] = ..., mechanism: _Optional[str] = ..., type: _Optional[str] = ..., joints: _Optional[_Mapping[str, float]] = ..., is_open: _Optional[bool] = ..., grasp_frame: _Optional[_Iterable[float]] = ..., grasped: _Optional[bool] = ...) -> None: ...
+    fingers_on_knob: int
+    def __init__(self, scene: _Optional[str] = ..., time_s: _Optional[float] = ..., mechanism: _Optional[str] = ..., type: _Optional[str] = ..., joints: _Optional[_Mapping[str, float]] = ..., is_open: _Optional[bool] = ..., grasp_frame: _Optional[_Iterable[float]] = ..., grasped: _Optional[bool] = ..., fingers_on_knob: _Optional[int] = ...) -> None: ...

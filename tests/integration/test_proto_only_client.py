@@ -66,6 +66,8 @@ CLIENT = textwrap.dedent(
         # The empty scene has no mechanism to demonstrate on: the answer is an Error.
         ("sim/demonstrate", spb.DemonstrateRequest(style="expert", name="demo.mcap"),
          spb.DemonstrateReply),
+        # Nor one to move.
+        ("sim/move", spb.MoveRequest(dx_m=0.02), spb.MoveReply),
     ]
     results = {}
     for service, request, reply_type in calls:
@@ -129,7 +131,8 @@ def test_a_client_from_the_proto_alone_calls_every_service(generated: Path, tmp_
     results = report["results"]
     assert set(results) == set(SERVICES) | set(SIM_SERVICES)
     errors = {name: r for name, r in results.items() if r[0] != "ok"}
-    assert errors.keys() == {"sim/demonstrate"}, errors
-    assert errors["sim/demonstrate"][1] == "tether.v1.Error"
-    assert "mechanism" in errors["sim/demonstrate"][3]
+    assert errors.keys() == {"sim/demonstrate", "sim/move"}, errors
+    for refused in ("sim/demonstrate", "sim/move"):
+        assert errors[refused][1] == "tether.v1.Error"
+        assert "mechanism" in errors[refused][3]
     assert 'protocol: "tether.v1"' in results["info"][2]

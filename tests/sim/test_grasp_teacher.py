@@ -18,7 +18,9 @@ from sim.backends.gripper import SimGripper
 from sim.free_start import BACK_M
 from sim.grasp_teacher import GraspTeacher
 from sim.mechanisms import MechanismState
+from sim.mechanisms.contact import KNOB_CONDIM
 from sim.mechanisms.grasp import GRASP_EQUALITY
+from sim.rig.hand import PAD_FRICTION
 from sim.rig.names import RigNames
 
 _worlds = itertools.count()
@@ -45,6 +47,12 @@ def test_a_free_start_is_back_along_the_approach_with_the_hand_open_and_free(sce
         back = float(offset @ grasp[:3, 2])  # along the approach, toward the knob
         assert BACK_M[0] - 1e-3 <= back <= BACK_M[1] + 1e-3
         assert not world.data.eq_active[world.model.equality(GRASP_EQUALITY).id]
+        # No weld: the knob's contact with the pads has their friction, so a grasp holds.
+        mechanism = world.scene.mechanism
+        assert mechanism is not None
+        knob = world.model.geom(mechanism.full(mechanism.grasp_geom)).id
+        assert world.model.geom_condim[knob] == 4
+        assert np.allclose(world.model.geom_friction[knob], PAD_FRICTION)
         widths = [world.data.qpos[world.model.joint(j).qposadr[0]] for j in RigNames.FINGER_JOINTS]
         assert sum(widths) == pytest.approx(0.08)
         # Seeded: the same start again; another seed, another start.
@@ -52,6 +60,8 @@ def test_a_free_start_is_back_along_the_approach_with_the_hand_open_and_free(sce
         assert np.allclose(_ee(world), start)
         arm.reset_simulation(4, start="free")
         assert not np.allclose(_ee(world)[:3, 3], start[:3, 3], atol=1e-3)
+        arm.reset_simulation(3)  # welded again: the knob is frictionless beside the weld
+        assert world.model.geom_condim[knob] == KNOB_CONDIM
 
 
 def test_a_bad_start_is_refused_by_name() -> None:

@@ -12,20 +12,10 @@ import numpy as np
 import pytest
 
 from sim.backends.arm import SimArm
+from tests.vision.demo_setup import SCENE, SEED
 from tether.commands.vision_collect import run_collect
-from tether.demos.record import record_demo
 from vision.dataset import read_dataset
 from vision.grasp_demo import load_grasp_demonstration
-
-SCENE, SEED = "latch_lock_1", 3
-
-
-@pytest.fixture(scope="module")
-def grasp_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("demo") / "grasp.mcap"
-    summary = record_demo(SCENE, "expert", out, seed=SEED, task="grasp")
-    assert summary.opened  # the fingers closed on the knob
-    return out
 
 
 def _args(**given: object) -> argparse.Namespace:

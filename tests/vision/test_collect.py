@@ -18,7 +18,6 @@ from drivers.spatial import so3_exp
 from vision.camera_feed import CameraSilentError
 from vision.collect import (
     LIMIT_ROOM_RAD,
-    MAX_STATE_GAP_S,
     MIN_LEG_S,
     PATH_STEP_RAD,
     SWEEP_ANGULAR_SPEED_RAD_PER_S,
@@ -26,12 +25,12 @@ from vision.collect import (
     WRIST_RANGE_RAD,
     CollectSummary,
     Reach,
-    _StateHistory,
     _Sweep,
     _turn_about_z,
     sweep_spec,
     within_wrist_range,
 )
+from vision.state_history import MAX_STATE_GAP_S, StateHistory
 
 
 def _pose(position: tuple[float, float, float], rotvec: tuple[float, float, float]) -> np.ndarray:
@@ -95,12 +94,12 @@ def _state(time_s: float, x: float) -> RobotState:
 
 
 def test_a_frame_is_paired_with_the_state_nearest_its_exposure_or_none() -> None:
-    history = _StateHistory()
+    history = StateHistory()
     history.extend(_state(t, x=t) for t in np.arange(0.0, 1.0, 0.01))
     pose = history.at(0.503)
     assert pose is not None and pose[0, 3] == pytest.approx(0.50)
     assert history.at(1.0 + 2 * MAX_STATE_GAP_S) is None  # after the last state: no pose
-    assert _StateHistory().at(0.5) is None
+    assert StateHistory().at(0.5) is None
 
 
 def test_views_are_kept_where_the_arm_reaches_them_with_room_at_every_joint() -> None:

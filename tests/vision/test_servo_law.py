@@ -59,7 +59,7 @@ def test_the_servo_reaches_the_pregrasp_and_follows_a_moved_mechanism() -> None:
         tcp = _integrate(tcp, step.twist)
     assert statuses[-1] is ServoStatus.REACHED and len(statuses) * DT_S > 1.0
     assert set(statuses) == {ServoStatus.TRACKING, ServoStatus.REACHED}
-    error = pose_error(standoff(truth, 0.10), tcp)
+    error = pose_error(standoff(truth, servo.config.standoff_m), tcp)
     assert np.linalg.norm(error[:3]) < 0.006 and np.linalg.norm(error[3:]) < 0.04
 
 
@@ -102,3 +102,20 @@ def test_the_twist_is_capped_keeping_its_direction() -> None:
     near = np.eye(4)
     near[:3, 3] = [0.01, 0.0, 0.0]
     assert twist_toward(near, np.eye(4), config)[0] == pytest.approx(0.015)
+
+
+def test_reached_only_after_the_goal_stays_put_for_the_settle_frames() -> None:
+    servo = GraspServo(calibrate_offset(demo_views(12)), DOWN)
+    truth = grasp_at(0.0)
+    tcp = _start(truth)
+    camera = tcp @ TCP_T_CAMERA
+    detections, depth = _detections(truth, camera), depth_image(camera)
+    goal = servo.step(0.0, tcp, camera, K, detections, depth).goal
+    assert goal is not None
+    there = standoff(goal, servo.config.standoff_m)  # the hand at the pre-grasp already
+    statuses = [
+        servo.step(0.1 * (i + 1), there, camera, K, detections, depth).status for i in range(6)
+    ]
+    settle = servo.config.settle_frames
+    assert statuses[: settle - 1] == [ServoStatus.TRACKING] * (settle - 1)
+    assert statuses[settle - 1] is ServoStatus.REACHED

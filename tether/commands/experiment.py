@@ -2,7 +2,9 @@
 the paper's, and save JSON (with every trial) and a PNG.
 
 ``ral-*`` are the RA-L paper's tables (``experiments/ral.py``); ``aug-*`` the augmentation
-paper's opening experiments (``experiments/aug.py``). ``sweep --specs DIR (--policy FILE |
+paper's opening experiments (``experiments/aug.py``) and its grasping one (``aug-grasp
+--model ours.pt [--wo-model wo.pt] [--grasp-demo grasp.mcap]``,
+``experiments/aug_grasp.py``). ``sweep --specs DIR (--policy FILE |
 --demo DEMO --method M)`` runs one policy on every mechanism spec in a folder, a row per spec
 (``experiments/sweep.py``). ``--cluster ADDRESS`` runs the trials on a Ray cluster
 (``experiments/cluster.py``)."""
@@ -12,6 +14,11 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from experiments.ral import ExperimentConfig
+    from experiments.results import ExperimentResult
 
 #: The papers' trials per table cell. The cabinet's 15 trials per compartment are spread over
 #: three grasp locations (RA-L Sec. VII-E), so 5 per cell.
@@ -23,6 +30,7 @@ PAPER_TRIALS = {
     "aug-open": 10,
     "aug-drawer": 10,
     "aug-chain": 10,
+    "aug-grasp": 10,
 }
 NAMES = (*PAPER_TRIALS, "sweep")
 SWEEP_TRIALS = 10
@@ -60,6 +68,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--policy", type=Path, help="the policy file to run on each")
     sweep.add_argument("--demo", type=Path, help="a demonstration to learn --method from")
     sweep.add_argument("--method", default="ours", help="with --demo: ours, dmp, ... (ours)")
+    grasp = parser.add_argument_group("aug-grasp")
+    grasp.add_argument("--model", type=Path, help="our detector (tether vision train)")
+    grasp.add_argument(
+        "--wo-model", type=Path, help="the same network trained on the demonstration alone"
+    )
+    grasp.add_argument(
+        "--grasp-demo", type=Path, help="the grasp demonstration (default: recorded anew)"
+    )
     parser.set_defaults(run=run)
 
 
@@ -78,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
     if args.view and args.cluster is not None:
         raise ValueError("--view: watches a local worker; leave it out with --cluster")
     config = ExperimentConfig(trials, args.jobs, args.seed, args.out_dir, args.cluster, args.view)
-    if args.name == "sweep":
+    if args.name == "aug-grasp":
+        result = _aug_grasp(args, config)
+    elif args.name == "sweep":
         from experiments.sweep import run_sweep
 
         if args.specs is None:
@@ -95,3 +113,14 @@ def run(args: argparse.Namespace) -> int:
         print(result.table())
         print(f"wrote {json_path} and {png_path}")
     return 0
+
+
+def _aug_grasp(args: argparse.Namespace, config: ExperimentConfig) -> ExperimentResult:
+    from experiments.aug_grasp import run_aug_grasp
+
+    if args.model is None:
+        raise ValueError("aug-grasp: --model (our trained detector) is required")
+    models = {"ours": args.model}
+    if args.wo_model is not None:
+        models["wo_aug"] = args.wo_model
+    return run_aug_grasp(config, models, args.grasp_demo)

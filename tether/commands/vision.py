@@ -19,15 +19,16 @@ from controller.client import TetherClient
 from tether.commands.connection import add_tls_arguments, client_transport
 from tether.commands.vision_collect import add_collect_command
 from tether.commands.vision_model import add_model_commands
+from tether.commands.vision_servo import add_servo_command
 from vision.camera_feed import DEFAULT_SILENCE_S, CameraFeed, CameraSilentError, FrameError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
-        "vision", help="vision processes (watch the camera, collect, train, evaluate)"
+        "vision", help="vision processes (watch the camera, collect, train, evaluate, servo)"
     )
     commands = parser.add_subparsers(
-        dest="vision_command", required=True, metavar="{watch,collect,train,eval}"
+        dest="vision_command", required=True, metavar="{watch,collect,train,eval,servo}"
     )
     watch = commands.add_parser("watch", help="report the camera's frames and silences")
     watch.add_argument("--connect", metavar="ENDPOINT", help="the daemon's zenoh endpoint")
@@ -46,6 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     watch.set_defaults(run=run_watch)
     add_collect_command(commands)
     add_model_commands(commands)
+    add_servo_command(commands)
 
 
 @dataclass

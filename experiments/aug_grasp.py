@@ -1,0 +1,281 @@
+"""The augmentation paper's grasping experiment in sim (Sec. V-A 1, Table I): servo to the
+knob of a latch lock that a person moves during the approach, grasp it, and hold it.
+
+One grasp demonstration (the scripted expert on latch lock 1) gives the servo its hand-eye
+pose and where the box's centre lies on the gripper (``vision.servo``); the detectors are
+trained beforehand (``tether vision collect`` / ``train``: ``--model`` is ours, on the
+augmented images of lock 1; ``--wo-model`` the same network on the demonstration's images
+alone, the paper's "w/o augmentation"). Each trial, on a sim daemon of the lock's own at
+real-time pace:
+
+1. the hand starts free (``srv/sim/reset``, start ``free``, the trial's seed), the table,
+   background, lighting and camera noise are drawn anew with 5 distractors on the table
+   (``srv/sim/appearance``; the lock keeps its own look);
+2. the servo runs; at a random time 0.3–1.5 s in, the lock is moved once, 3–5 cm in a random
+   direction and turned 10–30° either way (``srv/sim/move``), as the paper's person does;
+3. at the pre-grasp pose the hand goes in and the fingers close with the hand's force;
+4. the judge, from the sim's ground truth alone: both finger pads on the knob, then a 2 cm
+   pull along the lock's first opening motion (its slide, from the lock's kinematics: the
+   judge's, never the policy's) that the knob must follow by at least 1 cm with both pads
+   still on it. The paper's judge is "grasps the knob and lifts it"; these locks are
+   mounted, so the knob is moved the one way it can go.
+
+A trial succeeds when the judge says so and no safety stop or error ended it; the reasons
+of every failure are kept per trial.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller.client import ClientError, TetherClient
+from experiments import paper
+from experiments.ral import ExperimentConfig
+from experiments.results import ExperimentResult, Row
+from sim.mechanisms import MechanismState
+from sim.scenes import load_scene
+from tether.daemon_process import DaemonProcess
+from tether.demos.record import record_demo
+from vision.camera_feed import CameraFeed
+from vision.collect import move_spec
+from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
+from vision.servo import (
+    Detector,
+    ModelDetector,
+    close_on_grasp,
+    run_servo,
+    servo_to_pregrasp,
+)
+from vision.sift_servo import SiftLaw
+from vision.training import load_model
+
+LOCKS = tuple(f"latch_lock_{i}" for i in range(1, 4))
+#: The person's move during the approach: when [s], how far [m], how much turned [deg].
+MOVE_AT_S = (0.3, 1.5)
+MOVE_SHIFT_M = (0.03, 0.05)
+MOVE_TURN_DEG = (10.0, 30.0)
+#: The judge's pull [m] and how far the knob must follow it [m].
+PULL_M = 0.02
+FOLLOW_M = 0.01
+#: The look drawn each trial: everything but the lock itself.
+LOOK_PARTS = ["table", "background", "lighting", "camera"]
+DISTRACTORS = 5
+SERVO_TIMEOUT_S = 30.0
+
+
+@dataclass(frozen=True)
+class Move:
+    at_s: float
+    dx_m: float
+    dy_m: float
+    dyaw_deg: float
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> Move:
+        direction = rng.uniform(0.0, 2.0 * math.pi)
+        shift = rng.uniform(*MOVE_SHIFT_M)
+        turn = rng.uniform(*MOVE_TURN_DEG) * rng.choice([-1.0, 1.0])
+        return cls(
+            float(rng.uniform(*MOVE_AT_S)),
+            float(shift * math.cos(direction)),
+            float(shift * math.sin(direction)),
+            float(turn),
+        )
+
+
+def pull_direction(scene: str, grasp_frame: np.ndarray) -> np.ndarray:
+    """The unit direction (3,) in base the grasp site takes along the lock's first opening
+    segment, from the lock's kinematics at its closed state (the judge's only)."""
+    built = load_scene(scene)
+    model = built.spec.compile()
+    assert built.mechanism is not None
+    state = MechanismState(model, built.mechanism)
+    closed = state.site_pose_at({})
+    segment = built.mechanism.opening_path()[0]
+    step = {j: 0.01 * v for j, v in segment.goal.items()}
+    ahead = state.site_pose_at(step)
+    # The lock has been moved and turned since it was built: turn the direction with it.
+    local = closed[:3, :3].T @ (ahead[:3, 3] - closed[:3, 3])
+    direction = grasp_frame[:3, :3] @ local
+    unit: np.ndarray = direction / np.linalg.norm(direction)
+    return unit
+
+
+class DetectorPolicy:
+    """Ours and "w/o augmentation": the grasp servo on a detector, then in and close."""
+
+    def __init__(self, detector: Detector) -> None:
+        self.detector = detector
+
+    def servo(self, client: TetherClient, feed: CameraFeed, demo: GraspDemonstration) -> Any:
+        return servo_to_pregrasp(client, feed, self.detector, demo, timeout_s=SERVO_TIMEOUT_S)
+
+    def close(self, client: TetherClient, goal: np.ndarray, demo: GraspDemonstration) -> Any:
+        return close_on_grasp(client, goal, demo)
+
+
+class SiftPolicy:
+    """The SIFT-IBVS baseline: servo to the demonstrated pre-grasp view, then in and close
+    as ours (``vision.sift_servo``)."""
+
+    def servo(self, client: TetherClient, feed: CameraFeed, demo: GraspDemonstration) -> Any:
+        law = SiftLaw(demo)
+        result = run_servo(client, feed, law, demo, SERVO_TIMEOUT_S)
+        if result.status == "reached":  # at the target view: the grasp is relative to it
+            here = client.state(timeout_s=5.0).ee_pose
+            result.goal = (here @ law.relative_grasp).tolist()
+        return result
+
+    def close(self, client: TetherClient, goal: np.ndarray, demo: GraspDemonstration) -> Any:
+        return close_on_grasp(client, goal, demo)
+
+
+Policy = DetectorPolicy | SiftPolicy
+
+
+def run_trial(
+    client: TetherClient,
+    feed: CameraFeed,
+    demo: GraspDemonstration,
+    policy: Policy,
+    scene: str,
+    seed: int,
+) -> dict[str, Any]:
+    """One trial (see the module); its record, ``success`` and ``reason`` among it."""
+    sim = client.extension("sim")
+    rng = np.random.default_rng(seed)
+    sim.reset(seed=seed, start="free")
+    sim.appearance(seed=seed, randomize=True, distractors=DISTRACTORS, parts=LOOK_PARTS)
+    client.set_mode("hold")
+    client.gripper_move(0.08)
+    move = Move.draw(rng)
+    moved: list[str] = []
+
+    def person() -> None:
+        try:
+            sim.move(move.dx_m, move.dy_m, move.dyaw_deg)
+            moved.append("moved")
+        except ClientError as exc:
+            moved.append(f"not moved: {exc}")
+
+    record: dict[str, Any] = {"scene": scene, "seed": seed, "move": move.__dict__}
+    with client.events() as events:
+        timer = threading.Timer(move.at_s, person)
+        timer.start()
+        try:
+            servo = policy.servo(client, feed, demo)
+        finally:
+            timer.join()
+        record["servo"] = servo.to_json()
+        record["moved"] = moved[0] if moved else "not moved"
+        if servo.status != "reached" or servo.goal is None:
+            return _ended(record, events, f"servo {servo.status}")
+        goal = np.array(servo.goal)
+        record["goal_error"] = _goal_error(goal, sim.ground_truth())
+        grasp = policy.close(client, goal, demo)
+        record["grasp"] = grasp.to_json()
+        truth = sim.ground_truth()
+        record["fingers_on_knob"] = int(truth.fingers_on_knob)
+        if not grasp.closed or truth.fingers_on_knob != 2:
+            why = grasp.reason or f"{truth.fingers_on_knob} of 2 pads on the knob"
+            return _ended(record, events, why)
+        followed = _pull(client, sim, scene)
+        record["pull"] = followed
+        if followed["followed_m"] < FOLLOW_M or followed["fingers_on_knob"] != 2:
+            return _ended(record, events, "the knob did not follow the pull")
+        return _ended(record, events, "")
+
+
+def _goal_error(goal: np.ndarray, truth: Any) -> dict[str, float]:
+    """How far the servo's grasp goal is from the lock's grasp frame (ground truth, for the
+    record): position [mm], and the turn of the closing axis about the approach [deg]
+    (modulo a half turn: the parallel gripper's two grasps are one)."""
+    frame = np.array(truth.grasp_frame).reshape(4, 4)
+    y_goal, y_true = goal[:3, 1], frame[:3, 1]
+    turn = math.degrees(math.acos(min(1.0, abs(float(y_goal @ y_true)))))
+    return {
+        "position_mm": round(float(np.linalg.norm(goal[:3, 3] - frame[:3, 3])) * 1000, 1),
+        "yaw_deg": round(turn, 1),
+    }
+
+
+def _pull(client: TetherClient, sim: Any, scene: str) -> dict[str, Any]:
+    before = np.array(sim.ground_truth().grasp_frame).reshape(4, 4)
+    direction = pull_direction(scene, before)
+    tcp = client.state(timeout_s=5.0).ee_pose
+    target = tcp.copy()
+    target[:3, 3] += PULL_M * direction
+    try:
+        client.run_skill(move_spec(target), check=False)
+    except ClientError:
+        pass  # the knob's own stop may leave the move short: the judge looks at the knob
+    after = sim.ground_truth()
+    moved = np.array(after.grasp_frame).reshape(4, 4)[:3, 3] - before[:3, 3]
+    return {
+        "followed_m": round(float(moved @ direction), 4),
+        "fingers_on_knob": int(after.fingers_on_knob),
+    }
+
+
+def _ended(record: dict[str, Any], events: Any, reason: str) -> dict[str, Any]:
+    stops = [f"{e.kind}: {e.message}" for e in events.drain() if e.kind in STOP_KINDS]
+    record["stops"] = stops
+    if stops and not reason:
+        reason = f"safety stop ({stops[0]})"
+    record["success"] = not reason
+    record["reason"] = reason
+    return record
+
+
+#: Events of a safety stop (docs/protocol.md).
+STOP_KINDS = frozenset({"SAFETY_STOP"})
+
+
+def run_aug_grasp(
+    config: ExperimentConfig,
+    models: dict[str, Path],
+    demo_path: Path | None = None,
+) -> ExperimentResult:
+    """``aug-grasp``: each method (name -> model file) on each lock, ``config.trials`` each."""
+    began = time.monotonic()
+    if demo_path is None:
+        demo_path = config.out_dir / "aug-grasp-demo.mcap"
+        record_demo("latch_lock_1", "expert", demo_path, seed=config.seed, task="grasp")
+    demo = load_grasp_demonstration(demo_path)
+    policies: dict[str, Policy] = {
+        name: DetectorPolicy(ModelDetector(load_model(path)[0])) for name, path in models.items()
+    }
+    policies["sift"] = SiftPolicy()
+    trials: list[dict[str, Any]] = []
+    rows = []
+    for scene in LOCKS:
+        own = ("--scene", scene, "--seed", str(config.seed), "--camera-hz", "15")
+        with DaemonProcess(own) as daemon, TetherClient(transport=daemon.transport) as client:
+            with client.control(), CameraFeed(client.session, client.keys) as feed:
+                for method, policy in policies.items():
+                    done = []
+                    for i in range(config.trials):
+                        seed = config.seed * 1000 + i
+                        trial = run_trial(client, feed, demo, policy, scene, seed)
+                        trial["method"] = method
+                        done.append(trial)
+                    trials += done
+                    paper_cell = paper.AUG_GRASP.get((method, scene), (None, None))
+                    rows.append(
+                        Row(
+                            method,
+                            scene,
+                            "moved, cluttered",
+                            sum(t["success"] for t in done),
+                            len(done),
+                            *paper_cell,
+                        )
+                    )
+    return ExperimentResult("aug-grasp", time.monotonic() - began, rows, trials=trials)

@@ -1,0 +1,42 @@
+"""The grasping experiment's pieces that need no daemon: the person's move is drawn within
+the paper's ranges, and the judge's pull follows the lock's slide however the lock was
+turned."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from experiments.aug_grasp import MOVE_AT_S, MOVE_SHIFT_M, MOVE_TURN_DEG, Move, pull_direction
+from sim.mechanisms import MechanismState
+from sim.scenes import load_scene
+
+
+def test_the_move_is_drawn_within_the_papers_ranges_both_ways() -> None:
+    rng = np.random.default_rng(0)
+    moves = [Move.draw(rng) for _ in range(200)]
+    shifts = [math.hypot(m.dx_m, m.dy_m) for m in moves]
+    turns = [m.dyaw_deg for m in moves]
+    assert MOVE_SHIFT_M[0] <= min(shifts) and max(shifts) <= MOVE_SHIFT_M[1]
+    assert all(MOVE_TURN_DEG[0] <= abs(t) <= MOVE_TURN_DEG[1] for t in turns)
+    assert min(turns) < 0 < max(turns)
+    assert all(MOVE_AT_S[0] <= m.at_s <= MOVE_AT_S[1] for m in moves)
+
+
+@pytest.mark.parametrize("turn_deg", [0.0, 25.0, -40.0])
+def test_the_pull_follows_the_slide_of_a_turned_lock(turn_deg: float) -> None:
+    scene = load_scene("latch_lock_1")
+    assert scene.mechanism is not None
+    state = MechanismState(scene.spec.compile(), scene.mechanism)
+    closed = state.site_pose_at({})
+    turn = np.eye(4)
+    c, s = math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))
+    turn[:2, :2] = [[c, -s], [s, c]]
+    frame = turn @ closed  # the grasp frame of the lock turned on the table
+    direction = pull_direction("latch_lock_1", frame)
+    # Lock 1 slides along its bolt, the lock frame's x ("left", the way it opens).
+    slide = state.site_pose_at({"slide": 0.01})[:3, 3] - closed[:3, 3]
+    expected = turn[:3, :3] @ (slide / np.linalg.norm(slide))
+    assert np.allclose(direction, expected, atol=1e-6)

@@ -1,0 +1,80 @@
+"""The grasp servo through a sim daemon, as ``tether vision servo`` runs it: with a
+detector that sees nothing it holds and gives up, the arm where it was; with one that sees
+the demonstrated grasp it brings the hand to the pre-grasp pose, and the fingers close on the
+knob there (both pads on it, by the sim's ground truth, with no weld). The detector here is the
+demonstration's label projected into each frame (proprioception only), so the test is of
+the servo, not of a trained network."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller.client import TetherClient
+from drivers.spatial import pose_error
+from tests.vision.demo_setup import SCENE, SEED
+from tether.daemon_process import DaemonProcess
+from vision.camera_feed import CameraFeed, CameraFrame
+from vision.evaluation import ImageDetections
+from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
+from vision.labels import grasp_yaw_rad, project_box
+from vision.servo import close_on_grasp, servo_to_pregrasp
+from vision.servo_law import ServoConfig, standoff
+
+
+class DemoLabel:
+    """Detects the demonstrated grasp where its label says it is in the frame."""
+
+    def __init__(self, demo: GraspDemonstration) -> None:
+        self.demo = demo
+
+    def __call__(self, frame: CameraFrame, base_T_camera: NDArray[np.float64]) -> ImageDetections:
+        d = self.demo
+        k = frame.camera_matrix
+        box = project_box(d.base_T_tcp_grasp, base_T_camera, k, d.image_size_wh, d.grasp_width_m)
+        if box is None:
+            return ImageDetections.empty()
+        yaw = grasp_yaw_rad(d.base_T_tcp_grasp, base_T_camera, k)
+        return ImageDetections(np.array([box.xyxy]), np.array([0.95]), np.array([yaw]))
+
+
+def test_the_servo_holds_on_nothing_seen_and_reaches_the_pregrasp_on_a_grasp_seen(
+    grasp_demo: Path,
+) -> None:
+    demo = load_grasp_demonstration(grasp_demo)
+    daemon = DaemonProcess(("--scene", SCENE, "--seed", str(SEED), "--camera-hz", "15")).start()
+    try:
+        with TetherClient(transport=daemon.transport) as client, client.control():
+            client.extension("sim").reset(start="free")
+            client.set_mode("hold")
+            with CameraFeed(client.session, client.keys) as feed:
+                start = client.state(timeout_s=5.0).ee_pose
+                blind = servo_to_pregrasp(
+                    client,
+                    feed,
+                    lambda f, c: ImageDetections.empty(),
+                    demo,
+                    ServoConfig(give_up_s=1.0),
+                    timeout_s=10.0,
+                )
+                assert blind.status == "gave_up"
+                assert set(blind.statuses) == {"no_detection", "gave_up"}
+                held = client.state(timeout_s=5.0).ee_pose
+                assert np.linalg.norm(held[:3, 3] - start[:3, 3]) < 0.003  # no lunge
+                seen = servo_to_pregrasp(client, feed, DemoLabel(demo), demo, timeout_s=40.0)
+                assert seen.status == "reached", seen.to_json()
+                reached = client.state(timeout_s=5.0).ee_pose
+                assert seen.goal is not None
+                grasp = close_on_grasp(client, np.array(seen.goal), demo)
+                truth = client.extension("sim").ground_truth()
+        target = standoff(demo.base_T_tcp_grasp, ServoConfig().standoff_m)
+        error = pose_error(target, reached)
+        assert np.linalg.norm(error[:3]) < 0.01 and np.linalg.norm(error[3:]) < 0.05
+        assert seen.to_json()["frame_to_twist_ms"]["p50"] is not None
+        # Closed on the knob, both pads on it, and no weld: a grasp by friction.
+        assert grasp.reached and grasp.closed, grasp.to_json()
+        assert truth.fingers_on_knob == 2 and not truth.grasped
+    finally:
+        daemon.stop()
