@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -66,6 +67,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     cluster.add_argument("--json", action="store_true", help="print one JSON object")
     cluster.set_defaults(run=_run_cluster)
+    _add_vision(names)
+    _add_servo(names)
+
+
+def _add_vision(names: argparse._SubParsersAction) -> None:
     vision = names.add_parser(
         "vision", help="the grasp detector: inference per frame, training step, projections"
     )
@@ -77,6 +83,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     vision.add_argument("--json", action="store_true", help="print one JSON object")
     vision.set_defaults(run=_run_vision)
+
+
+def _add_servo(names: argparse._SubParsersAction) -> None:
+    servo = names.add_parser(
+        "servo", help="the grasp servo on a sim daemon: camera frame to twist sent"
+    )
+    servo.add_argument("--demo", type=Path, required=True, help="a grasp demonstration")
+    servo.add_argument("--model", type=Path, help="a trained detector (default: an untrained one)")
+    servo.add_argument("--runs", type=int, default=3, help="servo runs, each from a free start")
+    servo.add_argument("--json", action="store_true", help="print one JSON object")
+    servo.set_defaults(run=_run_servo)
 
 
 def _print(result: dict[str, object], as_json: bool) -> None:
@@ -184,4 +201,13 @@ def _run_vision(args: argparse.Namespace) -> int:
     if args.threads is not None and not 1 <= args.threads <= 256:
         raise ValueError(f"--threads: {args.threads} outside [1, 256]")
     _print(run_vision_bench(args.frames, args.steps, args.threads, args.backbone), args.json)
+    return 0
+
+
+def _run_servo(args: argparse.Namespace) -> int:
+    from tether.bench.servo import run_servo_bench
+
+    if not 1 <= args.runs <= 100:
+        raise ValueError(f"--runs: {args.runs} outside [1, 100]")
+    _print(run_servo_bench(args.demo, args.model, args.runs), args.json)
     return 0
