@@ -26,9 +26,11 @@ of every failure are kept per trial.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,16 +45,12 @@ from sim.mechanisms import MechanismState
 from sim.scenes import load_scene
 from tether.daemon_process import DaemonProcess
 from tether.demos.record import record_demo
-from vision.camera_feed import CameraFeed
+from vision.camera_feed import CameraFeed, CameraFrame
 from vision.collect import move_spec
+from vision.figures import servo_strip_figure
 from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
-from vision.servo import (
-    Detector,
-    ModelDetector,
-    close_on_grasp,
-    run_servo,
-    servo_to_pregrasp,
-)
+from vision.servo import FrameLaw, ModelDetector, close_on_grasp, detector_law, run_servo
+from vision.servo_law import ServoStep
 from vision.sift_servo import SiftLaw
 from vision.training import load_model
 
@@ -108,47 +106,48 @@ def pull_direction(scene: str, grasp_frame: np.ndarray) -> np.ndarray:
     return unit
 
 
-class DetectorPolicy:
-    """Ours and "w/o augmentation": the grasp servo on a detector, then in and close."""
+class FrameStrip:
+    """Every ``every``-th wrist frame of a servo run with its status, for
+    ``vision.figures.servo_strip_figure`` (at most ``STRIP_FRAMES``, evenly spread)."""
 
-    def __init__(self, detector: Detector) -> None:
-        self.detector = detector
+    def __init__(self, every: int = 3) -> None:
+        self.every = every
+        self.frames: list[tuple[np.ndarray, str]] = []
+        self._seen = 0
 
-    def servo(self, client: TetherClient, feed: CameraFeed, demo: GraspDemonstration) -> Any:
-        return servo_to_pregrasp(client, feed, self.detector, demo, timeout_s=SERVO_TIMEOUT_S)
+    def add(self, frame: CameraFrame, step: ServoStep) -> None:
+        if self._seen % self.every == 0 or step.status.value in ("reached", "gave_up"):
+            self.frames.append((frame.color, f"{self._seen}: {step.status.value}"))
+        self._seen += 1
 
-    def close(self, client: TetherClient, goal: np.ndarray, demo: GraspDemonstration) -> Any:
-        return close_on_grasp(client, goal, demo)
-
-
-class SiftPolicy:
-    """The SIFT-IBVS baseline: servo to the demonstrated pre-grasp view, then in and close
-    as ours (``vision.sift_servo``)."""
-
-    def servo(self, client: TetherClient, feed: CameraFeed, demo: GraspDemonstration) -> Any:
-        law = SiftLaw(demo)
-        result = run_servo(client, feed, law, demo, SERVO_TIMEOUT_S)
-        if result.status == "reached":  # at the target view: the grasp is relative to it
-            here = client.state(timeout_s=5.0).ee_pose
-            result.goal = (here @ law.relative_grasp).tolist()
-        return result
-
-    def close(self, client: TetherClient, goal: np.ndarray, demo: GraspDemonstration) -> Any:
-        return close_on_grasp(client, goal, demo)
+    def picked(self) -> list[tuple[np.ndarray, str]]:
+        if len(self.frames) <= STRIP_FRAMES:
+            return self.frames
+        index = np.linspace(0, len(self.frames) - 1, STRIP_FRAMES).round().astype(int)
+        return [self.frames[i] for i in index]
 
 
-Policy = DetectorPolicy | SiftPolicy
+#: Wrist frames in a trial's strip.
+STRIP_FRAMES = 8
+
+
+#: Each method builds its servo law from the demonstration: ours and "w/o augmentation"
+#: the grasp servo on their detector (``vision.servo.detector_law``), the baseline SIFT-IBVS
+#: (``vision.sift_servo.SiftLaw``). All go in and close the same way once reached.
+LawFactory = Callable[[GraspDemonstration], FrameLaw]
 
 
 def run_trial(
     client: TetherClient,
     feed: CameraFeed,
     demo: GraspDemonstration,
-    policy: Policy,
+    law_for: LawFactory,
     scene: str,
     seed: int,
+    strip: FrameStrip | None = None,
 ) -> dict[str, Any]:
-    """One trial (see the module); its record, ``success`` and ``reason`` among it."""
+    """One trial (see the module); its record, ``success`` and ``reason`` among it.
+    ``strip`` keeps some of the servo's wrist frames, for a figure."""
     sim = client.extension("sim")
     rng = np.random.default_rng(seed)
     sim.reset(seed=seed, start="free")
@@ -170,7 +169,8 @@ def run_trial(
         timer = threading.Timer(move.at_s, person)
         timer.start()
         try:
-            servo = policy.servo(client, feed, demo)
+            on_frame = strip.add if strip else None
+            servo = run_servo(client, feed, law_for(demo), demo, SERVO_TIMEOUT_S, on_frame)
         finally:
             timer.join()
         record["servo"] = servo.to_json()
@@ -179,7 +179,7 @@ def run_trial(
             return _ended(record, events, f"servo {servo.status}")
         goal = np.array(servo.goal)
         record["goal_error"] = _goal_error(goal, sim.ground_truth())
-        grasp = policy.close(client, goal, demo)
+        grasp = close_on_grasp(client, goal, demo)
         record["grasp"] = grasp.to_json()
         truth = sim.ground_truth()
         record["fingers_on_knob"] = int(truth.fingers_on_knob)
@@ -242,29 +242,43 @@ def run_aug_grasp(
     config: ExperimentConfig,
     models: dict[str, Path],
     demo_path: Path | None = None,
+    frames_dir: Path | None = None,
 ) -> ExperimentResult:
-    """``aug-grasp``: each method (name -> model file) on each lock, ``config.trials`` each."""
+    """``aug-grasp``: each method (name -> model file) on each lock, ``config.trials`` each;
+    with ``frames_dir``, a strip of wrist frames per trial there
+    (``<method>_<lock>_<seed>.png``)."""
     began = time.monotonic()
     if demo_path is None:
         demo_path = config.out_dir / "aug-grasp-demo.mcap"
         record_demo("latch_lock_1", "expert", demo_path, seed=config.seed, task="grasp")
     demo = load_grasp_demonstration(demo_path)
-    policies: dict[str, Policy] = {
-        name: DetectorPolicy(ModelDetector(load_model(path)[0])) for name, path in models.items()
+    laws: dict[str, LawFactory] = {
+        name: functools.partial(detector_law, ModelDetector(load_model(path)[0]))
+        for name, path in models.items()
     }
-    policies["sift"] = SiftPolicy()
+    laws["sift"] = SiftLaw
     trials: list[dict[str, Any]] = []
     rows = []
     for scene in LOCKS:
         own = ("--scene", scene, "--seed", str(config.seed), "--camera-hz", "15")
         with DaemonProcess(own) as daemon, TetherClient(transport=daemon.transport) as client:
             with client.control(), CameraFeed(client.session, client.keys) as feed:
-                for method, policy in policies.items():
+                for method, law_for in laws.items():
                     done = []
                     for i in range(config.trials):
                         seed = config.seed * 1000 + i
-                        trial = run_trial(client, feed, demo, policy, scene, seed)
+                        strip = FrameStrip() if frames_dir is not None else None
+                        trial = run_trial(client, feed, demo, law_for, scene, seed, strip)
                         trial["method"] = method
+                        if strip is not None and frames_dir is not None and strip.frames:
+                            verdict = "grasped" if trial["success"] else trial["reason"]
+                            trial["frames_png"] = str(
+                                servo_strip_figure(
+                                    strip.picked(),
+                                    frames_dir / f"{method}_{scene}_{seed}.png",
+                                    f"{method} on {scene}, seed {seed}: {verdict}",
+                                )
+                            )
                         done.append(trial)
                     trials += done
                     paper_cell = paper.AUG_GRASP.get((method, scene), (None, None))

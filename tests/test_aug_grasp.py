@@ -1,17 +1,29 @@
 """The grasping experiment's pieces that need no daemon: the person's move is drawn within
 the paper's ranges, and the judge's pull follows the lock's slide however the lock was
-turned."""
+turned, and a trial's strip of wrist frames."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from experiments.aug_grasp import MOVE_AT_S, MOVE_SHIFT_M, MOVE_TURN_DEG, Move, pull_direction
+from experiments.aug_grasp import (
+    MOVE_AT_S,
+    MOVE_SHIFT_M,
+    MOVE_TURN_DEG,
+    STRIP_FRAMES,
+    FrameStrip,
+    Move,
+    pull_direction,
+)
 from sim.mechanisms import MechanismState
 from sim.scenes import load_scene
+from vision.camera_feed import CameraFrame
+from vision.figures import servo_strip_figure
+from vision.servo_law import ServoStatus, ServoStep
 
 
 def test_the_move_is_drawn_within_the_papers_ranges_both_ways() -> None:
@@ -40,3 +52,17 @@ def test_the_pull_follows_the_slide_of_a_turned_lock(turn_deg: float) -> None:
     slide = state.site_pose_at({"slide": 0.01})[:3, 3] - closed[:3, 3]
     expected = turn[:3, :3] @ (slide / np.linalg.norm(slide))
     assert np.allclose(direction, expected, atol=1e-6)
+
+
+def test_a_trials_strip_keeps_a_few_frames_the_last_among_them(tmp_path: Path) -> None:
+    strip = FrameStrip(every=3)
+    color = np.zeros((240, 320, 3), np.uint8)
+    frame = CameraFrame(color, np.zeros((240, 320), np.float32), np.eye(3), "wrist", 0, 0)
+    for i in range(60):
+        status = ServoStatus.REACHED if i == 59 else ServoStatus.TRACKING
+        strip.add(frame, ServoStep(status, np.zeros(6), None))
+    picked = strip.picked()
+    assert len(picked) == STRIP_FRAMES
+    assert picked[0][1] == "0: tracking" and picked[-1][1] == "59: reached"
+    png = servo_strip_figure(picked, tmp_path / "strip.png", "ours on latch_lock_1")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

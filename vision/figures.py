@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike, NDArray
 
@@ -20,6 +21,16 @@ BOX_COLOR = "#00e000"
 YAW_COLOR = "#ff3030"
 #: The frusta's depth in the 3-D figure, as a share of the mean camera distance.
 FRUSTUM_SHARE = 0.15
+
+
+def _save(fig: Figure, out_png: str | Path, dpi: int) -> Path:
+    """Lay ``fig`` out, write it to ``out_png`` (its folder made) and close it."""
+    fig.tight_layout()
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
 
 
 def augmented_grid_figure(
@@ -60,12 +71,7 @@ def augmented_grid_figure(
         ax.set_ylim(sample.height, 0)
         ax.set_title(title, fontsize=7)
     fig.suptitle(f"{dataset.manifest.mechanism}: {len(dataset)} augmented images", fontsize=9)
-    fig.tight_layout()
-    out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out_png, dpi=120)
 
 
 def _frustum_lines(pose: NDArray[np.float64], depth_m: float) -> list[NDArray[np.float64]]:
@@ -124,3 +130,20 @@ def cone_figure(
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+def servo_strip_figure(
+    frames: list[tuple[NDArray[np.uint8], str]], out_png: str | Path, title: str = ""
+) -> Path:
+    """A row of wrist frames (colour (H, W, 3), caption) of one servo run, in time order:
+    what the camera saw on the way to the grasp, or to a failure."""
+    if not frames:
+        raise ValueError("no frames to show")
+    fig, axes = plt.subplots(1, len(frames), figsize=(2.2 * len(frames), 2.1), squeeze=False)
+    for ax, (color, caption) in zip(axes.flat, frames, strict=True):
+        ax.imshow(color)
+        ax.set_title(caption, fontsize=7)
+        ax.axis("off")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, out_png, dpi=90)

@@ -43,6 +43,7 @@ from vision.state_history import StateHistory
 log = logging.getLogger(__name__)
 
 Detector = Callable[[CameraFrame, NDArray[np.float64]], ImageDetections]
+FrameCallback = Callable[[CameraFrame, ServoStep], None]
 
 #: How long one frame is waited for before the step counts the camera as silent [s].
 FRAME_WAIT_S = 0.5
@@ -178,11 +179,19 @@ def servo_to_pregrasp(
     demo: GraspDemonstration,
     config: ServoConfig | None = None,
     timeout_s: float = 30.0,
+    on_frame: FrameCallback | None = None,
 ) -> ServoResult:
     """Servo the hand to the pre-grasp pose of the grasp the detector sees (the module).
     The caller holds the command lease (``client.control()``)."""
-    servo = GraspServo(calibrate_offset(demo_views(demo)), demo.base_T_tcp_grasp[:3, 2], config)
-    return run_servo(client, feed, DetectorLaw(servo, detector), demo, timeout_s)
+    return run_servo(client, feed, detector_law(detector, demo, config), demo, timeout_s, on_frame)
+
+
+def detector_law(
+    detector: Detector, demo: GraspDemonstration, config: ServoConfig | None = None
+) -> DetectorLaw:
+    """Our servo's law on ``detector``, calibrated on the demonstration (the module)."""
+    offset = calibrate_offset(demo_views(demo))
+    return DetectorLaw(GraspServo(offset, demo.base_T_tcp_grasp[:3, 2], config), detector)
 
 
 def run_servo(
@@ -191,9 +200,11 @@ def run_servo(
     law: FrameLaw,
     demo: GraspDemonstration,
     timeout_s: float = 30.0,
+    on_frame: FrameCallback | None = None,
 ) -> ServoResult:
     """Stream ``law``'s twists at camera rate until it says ``reached`` or ``gave_up``, or
-    ``timeout_s`` passes; a zero twist ends every run."""
+    ``timeout_s`` passes; a zero twist ends every run. ``on_frame`` sees each frame and its
+    step, after the twist went out."""
     statuses: Counter[str] = Counter()
     latencies: list[float] = []
     began = time.monotonic()
@@ -214,6 +225,8 @@ def run_servo(
                 streamer.send(step.twist)
                 if frame is not None:
                     latencies.append((time.time_ns() - frame.received_ns) * 1e-6)
+                    if on_frame is not None:
+                        on_frame(frame, step)
                 if step.status in (ServoStatus.REACHED, ServoStatus.GAVE_UP):
                     break
         finally:

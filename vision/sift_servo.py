@@ -51,8 +51,8 @@ class SiftServoConfig(Model):
 
 class SiftLaw:
     """The baseline as a ``vision.servo.FrameLaw``: it has no grasp goal while it servos;
-    it ends at the target view, from which the grasp is ``relative_grasp`` (4, 4) in the
-    TCP's frame."""
+    reached, at the target view, its goal is the grasp seen from there (``relative_grasp``
+    (4, 4), the grasp in the TCP's frame at the demonstration's target frame)."""
 
     goal: NDArray[np.float64] | None = None
 
@@ -91,7 +91,8 @@ class SiftLaw:
         error_px = float(np.mean(np.linalg.norm(now_px - goal_px, axis=1)))
         self._settled = self._settled + 1 if error_px < self.config.converged_px else 0
         if self._settled >= self.config.settle_frames:
-            return ServoStep(ServoStatus.REACHED, np.zeros(6), None)
+            self.goal = base_T_tcp @ self.relative_grasp
+            return ServoStep(ServoStatus.REACHED, np.zeros(6), self.goal)
         k = frame.camera_matrix
         twist_c = ibvs_camera_twist(
             normalized_points(now_px, k),

@@ -60,8 +60,10 @@ def test_a_free_start_is_back_along_the_approach_with_the_hand_open_and_free(sce
         assert np.allclose(_ee(world), start)
         arm.reset_simulation(4, start="free")
         assert not np.allclose(_ee(world)[:3, 3], start[:3, 3], atol=1e-3)
+        assert arm.ground_truth()["fingers_on_knob"] == 0  # the hand open, away from it
         arm.reset_simulation(3)  # welded again: the knob is frictionless beside the weld
         assert world.model.geom_condim[knob] == KNOB_CONDIM
+        assert arm.ground_truth()["fingers_on_knob"] == 2  # closed on it
 
 
 def test_a_bad_start_is_refused_by_name() -> None:

@@ -76,6 +76,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     grasp.add_argument(
         "--grasp-demo", type=Path, help="the grasp demonstration (default: recorded anew)"
     )
+    grasp.add_argument(
+        "--save-frames", type=Path, metavar="DIR", help="a strip of wrist frames per trial"
+    )
     parser.set_defaults(run=run)
 
 
@@ -123,4 +126,4 @@ def _aug_grasp(args: argparse.Namespace, config: ExperimentConfig) -> Experiment
     models = {"ours": args.model}
     if args.wo_model is not None:
         models["wo_aug"] = args.wo_model
-    return run_aug_grasp(config, models, args.grasp_demo)
+    return run_aug_grasp(config, models, args.grasp_demo, args.save_frames)
