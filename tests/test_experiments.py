@@ -111,10 +111,11 @@ def test_the_augmentation_experiments_take_the_first_demonstration_that_opened(
 
 def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> None:
     assert (
-        {"aug-open", "aug-drawer", "aug-chain"}
+        {"aug-open", "aug-drawer", "aug-chain", "aug-grasp"}
         <= set(NAMES)
         <= {
             *aug.EXPERIMENTS,
+            "aug-grasp",
             "ral-transfer",
             "ral-orientation",
             "ral-cabinet",
@@ -132,6 +133,10 @@ def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> N
         (2, 10),
     ]
     assert [paper.AUG_CHAIN[("ours", f"chain_lock_{i}")][0] for i in (1, 2, 3)] == [10, 9, 9]
+    # Table I: ours 10/10 on every lock; SIFT 3/10 and w/o augmentation 0/10 on lock 1.
+    assert [paper.AUG_GRASP[("ours", f"latch_lock_{i}")] for i in (1, 2, 3)] == [(10, 10)] * 3
+    assert paper.AUG_GRASP[("sift", "latch_lock_1")] == (3, 10)
+    assert paper.AUG_GRASP[("wo_aug", "latch_lock_1")] == (0, 10)
     result = ExperimentResult(
         "aug-open",
         1.0,
