@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -136,3 +138,12 @@ def test_the_vocabulary_check_catches_a_sim_word(tmp_path: Path) -> None:
     )
     found = [text for _, text in code_words(bad) if VOCABULARY["controller"].search(text)]
     assert found == ["sim/reset", "ground_truth", "pace"]
+
+
+def test_the_cli_starts_without_the_vision_extra() -> None:
+    """torch, torchvision and OpenCV come with the vision extra only; the sim demo's set-up
+    leaves them out, so nothing but a vision command's own run may import them."""
+    blocked = "import sys\nfor m in ('torch', 'torchvision', 'cv2'):\n    sys.modules[m] = None\n"
+    run = blocked + "from tether.cli import main\nraise SystemExit(main(['--help']))\n"
+    done = subprocess.run([sys.executable, "-c", run], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,7 +24,9 @@ from controller.client import TetherClient
 from tether.commands.connection import add_tls_arguments, daemon_client
 from vision.camera_feed import CameraFeed
 from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
-from vision.servo import ModelDetector, close_on_grasp, servo_to_pregrasp
+
+if TYPE_CHECKING:  # torch, for the detector, is the vision extra's: imported when run
+    from vision.servo import ModelDetector
 
 #: The servo's own sim daemon: real-time pace, the camera at 15 Hz.
 DAEMON_ARGS = ("--camera-hz", "15")
@@ -51,6 +53,7 @@ def add_servo_command(commands: argparse._SubParsersAction) -> None:
 def run_servo(args: argparse.Namespace) -> int:
     import torch
 
+    from vision.servo import ModelDetector
     from vision.training import load_model
 
     if args.threads < 1:
@@ -78,6 +81,8 @@ def _servo(
     args: argparse.Namespace,
     own_daemon: bool,
 ) -> dict[str, Any]:
+    from vision.servo import close_on_grasp, servo_to_pregrasp
+
     with client.control(), CameraFeed(client.session, client.keys) as feed:
         if own_daemon:
             client.extension("sim").reset(seed=args.start_seed, start="free")
