@@ -90,20 +90,25 @@ class Move:
 
 def pull_direction(scene: str, grasp_frame: np.ndarray) -> np.ndarray:
     """The unit direction (3,) in base the grasp site takes along the lock's first opening
-    segment, from the lock's kinematics at its closed state (the judge's only)."""
-    built = load_scene(scene)
-    model = built.spec.compile()
-    assert built.mechanism is not None
-    state = MechanismState(model, built.mechanism)
-    closed = state.site_pose_at({})
-    segment = built.mechanism.opening_path()[0]
-    step = {j: 0.01 * v for j, v in segment.goal.items()}
-    ahead = state.site_pose_at(step)
-    # The lock has been moved and turned since it was built: turn the direction with it.
-    local = closed[:3, :3].T @ (ahead[:3, 3] - closed[:3, 3])
-    direction = grasp_frame[:3, :3] @ local
+    segment, from the lock's kinematics at its closed state (the judge's only). The lock
+    has been moved and turned since it was built: the direction turns with its grasp frame."""
+    direction = grasp_frame[:3, :3] @ np.array(_opening_in_grasp_frame(scene))
     unit: np.ndarray = direction / np.linalg.norm(direction)
     return unit
+
+
+@functools.cache
+def _opening_in_grasp_frame(scene: str) -> tuple[float, float, float]:
+    """The grasp site's first step along the lock's opening, in the closed grasp frame: one
+    compile of the scene per lock, not per trial."""
+    built = load_scene(scene)
+    assert built.mechanism is not None
+    state = MechanismState(built.spec.compile(), built.mechanism)
+    closed = state.site_pose_at({})
+    segment = built.mechanism.opening_path()[0]
+    ahead = state.site_pose_at({j: 0.01 * v for j, v in segment.goal.items()})
+    x, y, z = closed[:3, :3].T @ (ahead[:3, 3] - closed[:3, 3])
+    return (float(x), float(y), float(z))
 
 
 class FrameStrip:

@@ -185,7 +185,11 @@ def load_depth_mm(sample: GraspSample) -> NDArray[np.uint16]:
 
 def load_depth_m(sample: GraspSample) -> NDArray[np.float32]:
     """The sample's depth (H, W) [m], NaN where there is no data."""
-    mm = load_depth_mm(sample)
+    return depth_from_mm(load_depth_mm(sample))
+
+
+def depth_from_mm(mm: NDArray[np.uint16]) -> NDArray[np.float32]:
+    """Stored depth (uint16 millimetres, 0 = no data) to metres, NaN where there is none."""
     out = mm.astype(np.float32) * np.float32(DEPTH_SCALE_M)
     out[mm == 0] = np.nan
     return out

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vision.ibvs import normalized_points
 from vision.labels import Box
 
 FloatArray = NDArray[np.float64]
@@ -39,7 +40,7 @@ def centre_depth_m(depth_m: Any, box: Box, window_px: int = CENTRE_WINDOW_PX) ->
     """The median depth [m] in a ``window_px`` square about the box's centre, or None where
     less than ``MIN_DEPTH_FRACTION`` of it holds depth (NaN, 0 and negatives are none)."""
     depth = np.asarray(depth_m, dtype=np.float64)
-    cu, cv = (box.x_min + box.x_max) / 2.0, (box.y_min + box.y_max) / 2.0
+    cu, cv = box.center
     half = window_px // 2
     col, row = math.floor(cu), math.floor(cv)
     patch = depth[max(row - half, 0) : row + half + 1, max(col - half, 0) : col + half + 1]
@@ -52,9 +53,8 @@ def centre_depth_m(depth_m: Any, box: Box, window_px: int = CENTRE_WINDOW_PX) ->
 def back_project(uv_px: Any, depth_m: float, camera_matrix: Any) -> FloatArray:
     """The point (3,) in the optical frame at z = ``depth_m`` seen at ``uv_px`` (continuous
     convention)."""
-    k = np.asarray(camera_matrix, dtype=np.float64)
-    u, v = np.asarray(uv_px, dtype=np.float64) - 0.5
-    return np.array([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], 1.0]) * depth_m
+    x, y = normalized_points(np.asarray(uv_px, dtype=np.float64) - 0.5, camera_matrix)[0]
+    return np.array([x, y, 1.0]) * depth_m
 
 
 def grasp_rotation(
@@ -150,9 +150,8 @@ class DemoView:
 
 def _centre_ray(box: Box, camera_matrix: Any, base_T_camera: Any) -> FloatArray:
     """The unit ray (3,) in the base frame from the camera through the box's centre."""
-    centre = ((box.x_min + box.x_max) / 2, (box.y_min + box.y_max) / 2)
     camera = np.asarray(base_T_camera, dtype=np.float64).reshape(4, 4)
-    ray = camera[:3, :3] @ back_project(centre, 1.0, camera_matrix)
+    ray = camera[:3, :3] @ back_project(box.center, 1.0, camera_matrix)
     return ray / np.linalg.norm(ray)
 
 
@@ -212,10 +211,9 @@ def grasp_pose(
         return None
     k = np.asarray(camera_matrix, dtype=np.float64)
     camera = np.asarray(base_T_camera, dtype=np.float64).reshape(4, 4)
-    centre = ((box.x_min + box.x_max) / 2, (box.y_min + box.y_max) / 2)
-    seen_camera = back_project(centre, depth, k)
+    seen_camera = back_project(box.center, depth, k)
     seen_base = camera[:3, :3] @ seen_camera + camera[:3, 3]
-    ray = _centre_ray(box, k, camera)
+    ray = camera[:3, :3] @ (seen_camera / np.linalg.norm(seen_camera))  # through the centre
     # The yaw is the closing axis's angle at the TCP's image, and the TCP follows from the
     # rotation: start at the seen point, then once more at the TCP found.
     point_camera = seen_camera

@@ -31,12 +31,11 @@ from numpy.typing import NDArray
 
 from controller.client import ClientError, TetherClient
 from vision.camera_feed import CameraFeed, CameraFrame, CameraSilentError, FrameError
-from vision.collect import move_spec
+from vision.collect import grasp_label, move_spec
 from vision.detector import YawFasterRCNN
 from vision.evaluation import ImageDetections, detect
 from vision.grasp_demo import GraspDemonstration
 from vision.grasp_target import DemoView, calibrate_offset
-from vision.labels import project_box
 from vision.servo_law import GraspServo, ServoConfig, ServoStatus, ServoStep
 from vision.state_history import StateHistory
 
@@ -81,13 +80,7 @@ def demo_views(demo: GraspDemonstration) -> list[DemoView]:
     ``calibrate_offset`` takes them (labels from proprioception, as for training)."""
     views = []
     for frame in demo.frames:
-        box = project_box(
-            demo.base_T_tcp_grasp,
-            frame.base_T_camera,
-            demo.camera_matrix,
-            demo.image_size_wh,
-            demo.grasp_width_m,
-        )
+        box, _ = grasp_label(demo, frame.base_T_camera, demo.camera_matrix, demo.image_size_wh)
         if box is not None:
             views.append(
                 DemoView(
@@ -116,18 +109,22 @@ class ServoResult:
     frame_to_twist_ms: list[float] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
-        latency = np.array(self.frame_to_twist_ms)
         return {
             "status": self.status,
             "seconds": round(self.seconds, 2),
             "frames": self.frames,
             "statuses": self.statuses,
             "goal": self.goal,
-            "frame_to_twist_ms": {
-                "p50": round(float(np.percentile(latency, 50)), 2) if len(latency) else None,
-                "p99": round(float(np.percentile(latency, 99)), 2) if len(latency) else None,
-            },
+            "frame_to_twist_ms": latency_ms(self.frame_to_twist_ms),
         }
+
+
+def latency_ms(values_ms: list[float]) -> dict[str, float | None]:
+    """p50 and p99 [ms] of ``values_ms``, rounded; None for both without a value."""
+    if not values_ms:
+        return {"p50": None, "p99": None}
+    p50, p99 = np.percentile(np.array(values_ms), [50, 99])
+    return {"p50": round(float(p50), 2), "p99": round(float(p99), 2)}
 
 
 class FrameLaw(Protocol):
@@ -231,14 +228,12 @@ def run_servo(
                     break
         finally:
             streamer.send(np.zeros(6))
-    status = step.status.value if step is not None else "timeout"
-    if step is not None and step.status not in (ServoStatus.REACHED, ServoStatus.GAVE_UP):
-        status = "timeout"
+    ended = step is not None and step.status in (ServoStatus.REACHED, ServoStatus.GAVE_UP)
+    status = step.status.value if ended and step is not None else "timeout"
+    seconds = time.monotonic() - began
     goal = None if law.goal is None else law.goal.tolist()
-    log.info("servo ended %s after %.1f s (%s)", status, time.monotonic() - began, dict(statuses))
-    return ServoResult(
-        status, time.monotonic() - began, sum(statuses.values()), dict(statuses), goal, latencies
-    )
+    log.info("servo ended %s after %.1f s (%s)", status, seconds, dict(statuses))
+    return ServoResult(status, seconds, sum(statuses.values()), dict(statuses), goal, latencies)
 
 
 def _one_frame(

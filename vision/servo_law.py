@@ -65,9 +65,6 @@ class ServoStatus(enum.StrEnum):
     GAVE_UP = "gave_up"
 
 
-HOLDING = frozenset({ServoStatus.NO_DETECTION, ServoStatus.NO_DEPTH, ServoStatus.CAMERA_SILENT})
-
-
 @dataclass(frozen=True)
 class ServoStep:
     """What one frame gave: the status, the twist to send (6,) [m/s, rad/s] in the base
@@ -76,6 +73,26 @@ class ServoStep:
     status: ServoStatus
     twist: FloatArray
     goal: FloatArray | None
+
+
+class Patience:
+    """How long a law has been holding: a hold says why until ``give_up_s`` has passed
+    since the first of a run of holds, then ``gave_up``; a frame acted on ends the run."""
+
+    def __init__(self, give_up_s: float) -> None:
+        self.give_up_s = give_up_s
+        self._since_s: float | None = None
+
+    def hold(self, now_s: float, why: ServoStatus, goal: FloatArray | None) -> ServoStep:
+        """A zero twist, with ``why`` or, out of patience, ``gave_up``; ``goal`` kept."""
+        if self._since_s is None:
+            self._since_s = now_s
+        if now_s - self._since_s > self.give_up_s:
+            return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), goal)
+        return ServoStep(why, np.zeros(6), goal)
+
+    def acted(self) -> None:
+        self._since_s = None
 
 
 def twist_toward(target: Any, current: Any, config: ServoConfig) -> FloatArray:
@@ -133,7 +150,7 @@ class GraspServo:
         self.approach = np.asarray(approach_base, dtype=np.float64)
         self.config = config or ServoConfig()
         self.goal: FloatArray | None = None
-        self._holding_since_s: float | None = None
+        self._patience = Patience(self.config.give_up_s)
         self._settled = 0
 
     def step(
@@ -149,10 +166,10 @@ class GraspServo:
         and the TCP now. Without a frame (``detections`` None) the camera is silent."""
         tcp = np.asarray(base_T_tcp, dtype=np.float64)
         if detections is None:
-            return self._hold(now_s, ServoStatus.CAMERA_SILENT)
+            return self._patience.hold(now_s, ServoStatus.CAMERA_SILENT, self.goal)
         best = best_detection(detections, self.config.min_score)
         if best is None:
-            return self._hold(now_s, ServoStatus.NO_DETECTION)
+            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal)
         box = Box(*(float(v) for v in detections.boxes[best]))
         estimate = grasp_pose(
             box,
@@ -165,8 +182,8 @@ class GraspServo:
             closing_hint_base=tcp[:3, 1],
         )
         if estimate is None:
-            return self._hold(now_s, ServoStatus.NO_DEPTH)
-        self._holding_since_s = None
+            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal)
+        self._patience.acted()
         alpha = self.config.goal_alpha
         self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)
         target = standoff(self.goal, self.config.standoff_m)
@@ -179,10 +196,3 @@ class GraspServo:
         if self._settled >= self.config.settle_frames:
             return ServoStep(ServoStatus.REACHED, np.zeros(6), self.goal)
         return ServoStep(ServoStatus.TRACKING, twist_toward(target, tcp, self.config), self.goal)
-
-    def _hold(self, now_s: float, why: ServoStatus) -> ServoStep:
-        if self._holding_since_s is None:
-            self._holding_since_s = now_s
-        if now_s - self._holding_since_s > self.config.give_up_s:
-            return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), self.goal)
-        return ServoStep(why, np.zeros(6), self.goal)

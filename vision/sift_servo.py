@@ -26,9 +26,10 @@ from pydantic import Field
 
 from drivers.schema import Finite, Model
 from vision.camera_feed import CameraFrame
+from vision.collect import target_tcp_pose
 from vision.grasp_demo import GraspDemonstration
 from vision.ibvs import camera_twist_to_base, ibvs_camera_twist, normalized_points
-from vision.servo_law import ServoConfig, ServoStatus, ServoStep, cap_twist
+from vision.servo_law import Patience, ServoConfig, ServoStatus, ServoStep, cap_twist
 from vision.sift_match import SiftMatcher
 
 Positive = Annotated[Finite, Field(gt=0.0)]
@@ -59,17 +60,14 @@ class SiftLaw:
     def __init__(self, demo: GraspDemonstration, config: SiftServoConfig | None = None) -> None:
         self.config = config or SiftServoConfig()
         grasp = demo.base_T_tcp_grasp
-        tcp_T_camera_inv = np.linalg.inv(demo.tcp_T_camera)
-        tcps = [f.base_T_camera @ tcp_T_camera_inv for f in demo.frames]
+        tcps = [target_tcp_pose(f.base_T_camera, demo.tcp_T_camera) for f in demo.frames]
         back = [float((grasp[:3, 3] - t[:3, 3]) @ grasp[:3, 2]) for t in tcps]
         index = int(np.argmin(np.abs(np.array(back) - self.config.caps.standoff_m)))
         target = demo.frames[index]
         self.relative_grasp: NDArray[np.float64] = np.linalg.inv(tcps[index]) @ grasp
         self.matcher = SiftMatcher(target.color)
-        self.camera_matrix = demo.camera_matrix
-        self.matches: list[int] = []
+        self._patience = Patience(self.config.give_up_s)
         self._settled = 0
-        self._holding_since_s: float | None = None
 
     def step(
         self,
@@ -79,14 +77,13 @@ class SiftLaw:
         base_T_camera: NDArray[np.float64] | None,
     ) -> ServoStep:
         if frame is None or base_T_camera is None:
-            return self._hold(now_s, ServoStatus.CAMERA_SILENT)
+            return self._patience.hold(now_s, ServoStatus.CAMERA_SILENT, None)
         matches = self.matcher.match(frame.color)
         depth = _depth_at(frame.depth_m, matches.frame_px)
         keep = np.isfinite(depth) & (depth > 0)
-        self.matches.append(int(keep.sum()))
         if keep.sum() < self.config.min_matches:
-            return self._hold(now_s, ServoStatus.NO_DETECTION)
-        self._holding_since_s = None
+            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, None)
+        self._patience.acted()
         now_px, goal_px = matches.frame_px[keep], matches.target_px[keep]
         error_px = float(np.mean(np.linalg.norm(now_px - goal_px, axis=1)))
         self._settled = self._settled + 1 if error_px < self.config.converged_px else 0
@@ -102,13 +99,6 @@ class SiftLaw:
         )
         twist = camera_twist_to_base(twist_c, base_T_camera, base_T_tcp[:3, 3])
         return ServoStep(ServoStatus.TRACKING, cap_twist(twist, self.config.caps), None)
-
-    def _hold(self, now_s: float, why: ServoStatus) -> ServoStep:
-        if self._holding_since_s is None:
-            self._holding_since_s = now_s
-        if now_s - self._holding_since_s > self.config.give_up_s:
-            return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), None)
-        return ServoStep(why, np.zeros(6), None)
 
 
 def _depth_at(depth_m: NDArray[np.floating], points_px: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -48,9 +48,9 @@ from tqdm import tqdm
 
 from drivers.schema import Count, Finite, Flag, Model, Text, WholeNumber
 from vision.dataset import (
-    DEPTH_SCALE_M,
     GraspDataset,
     GraspSample,
+    depth_from_mm,
     load_color,
     load_depth_mm,
     read_dataset,
@@ -179,7 +179,7 @@ class GraspImages(Dataset[tuple[Tensor, Target]]):
             if self.config.cache_images:
                 self._decoded[index] = decoded
         color, depth_mm = decoded
-        depth_m = None if depth_mm is None else _metres(depth_mm)
+        depth_m = None if depth_mm is None else depth_from_mm(depth_mm)
         image, target = to_image_tensor(color, depth_m), to_target(sample)
         if self.rng is not None:
             if self.rng.random() < self.config.hflip_probability:
@@ -188,11 +188,6 @@ class GraspImages(Dataset[tuple[Tensor, Target]]):
             if self.depth and self.rng.random() < self.config.depth_hole_probability:
                 depth_holes(image[3], self.rng)
         return image, target
-
-
-def _metres(depth_mm: NDArray[np.uint16]) -> NDArray[np.float32]:
-    """Stored depth to metres; 0 (no data) stays 0, which the depth channel reads as none."""
-    return depth_mm.astype(np.float32) * np.float32(DEPTH_SCALE_M)
 
 
 def _collate(batch: Batch) -> Batch:

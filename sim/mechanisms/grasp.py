@@ -113,12 +113,17 @@ def set_knob_friction(model: mujoco.MjModel, mechanism: Mechanism, physical: boo
 
 def fingers_touching(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> set[int]:
     """The finger bodies (ids) in contact with ``body`` now."""
-    fingers = {model.body(f).id for f in RigNames.FINGERS}
+    return bodies_touching(model, data, {model.body(f).id for f in RigNames.FINGERS}, {body})
+
+
+def bodies_touching(
+    model: mujoco.MjModel, data: mujoco.MjData, ours: set[int], theirs: set[int]
+) -> set[int]:
+    """The bodies of ``ours`` (ids) in contact with one of ``theirs`` now."""
     touching: set[int] = set()
     for contact in data.contact[: data.ncon]:
-        bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
-        if body in bodies:
-            touching |= bodies & fingers
+        a, b = int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])
+        touching |= {x for x, y in ((a, b), (b, a)) if x in ours and y in theirs}
     return touching
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.mechanisms.base import Mechanism
+from sim.mechanisms.grasp import bodies_touching
 from sim.rig.names import RigNames
 
 #: The largest move asked of one call [m], [rad]: a push across the table, not a new scene.
@@ -33,10 +34,6 @@ def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
         if int(model.body_parentid[body]) in bodies:
             bodies.add(body)
     return bodies
-
-
-def _hand_bodies(model: mujoco.MjModel) -> set[int]:
-    return _subtree(model, model.body(RigNames.HAND).id)
 
 
 def move_mechanism(
@@ -62,20 +59,17 @@ def move_mechanism(
     mocap = int(model.body_mocapid[mount])
     if mocap < 0:
         raise ValueError(f"{mechanism.name}: its mount is not a mocap body; it cannot move")
-    mechanism_bodies = _subtree(model, mount)
-    hand = _hand_bodies(model)
-    for contact in data.contact[: data.ncon]:
-        pair = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
-        if pair & hand and pair & mechanism_bodies:
-            raise ValueError("the hand touches the mechanism: it is moved only when clear")
+    hand = _subtree(model, model.body(RigNames.HAND).id)
+    if bodies_touching(model, data, hand, _subtree(model, mount)):
+        raise ValueError("the hand touches the mechanism: it is moved only when clear")
     site = model.site(mechanism.full(mechanism.grasp_site)).id
     pivot = data.site_xpos[site].copy()
     turn = np.zeros(4)
     mujoco.mju_axisAngle2Quat(turn, np.array([0.0, 0.0, 1.0]), dyaw_rad)
-    c, s = math.cos(dyaw_rad), math.sin(dyaw_rad)
-    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, turn)
     position = data.mocap_pos[mocap] - pivot
-    data.mocap_pos[mocap] = pivot + rotation @ position + np.array([dx_m, dy_m, 0.0])
+    data.mocap_pos[mocap] = pivot + rotation.reshape(3, 3) @ position + np.array([dx_m, dy_m, 0.0])
     quat = np.zeros(4)
     mujoco.mju_mulQuat(quat, turn, data.mocap_quat[mocap].copy())
     data.mocap_quat[mocap] = quat

@@ -17,9 +17,9 @@ from drivers.spatial import pose_error
 from tests.vision.demo_setup import SCENE, SEED
 from tether.daemon_process import DaemonProcess
 from vision.camera_feed import CameraFeed, CameraFrame
+from vision.collect import grasp_label
 from vision.evaluation import ImageDetections
 from vision.grasp_demo import GraspDemonstration, load_grasp_demonstration
-from vision.labels import grasp_yaw_rad, project_box
 from vision.servo import close_on_grasp, servo_to_pregrasp
 from vision.servo_law import ServoConfig, standoff
 
@@ -31,12 +31,10 @@ class DemoLabel:
         self.demo = demo
 
     def __call__(self, frame: CameraFrame, base_T_camera: NDArray[np.float64]) -> ImageDetections:
-        d = self.demo
-        k = frame.camera_matrix
-        box = project_box(d.base_T_tcp_grasp, base_T_camera, k, d.image_size_wh, d.grasp_width_m)
-        if box is None:
+        size = self.demo.image_size_wh
+        box, yaw = grasp_label(self.demo, base_T_camera, frame.camera_matrix, size)
+        if box is None or yaw is None:
             return ImageDetections.empty()
-        yaw = grasp_yaw_rad(d.base_T_tcp_grasp, base_T_camera, k)
         return ImageDetections(np.array([box.xyxy]), np.array([0.95]), np.array([yaw]))
 
 

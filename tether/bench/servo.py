@@ -25,20 +25,13 @@ from tether.daemon_process import DaemonProcess
 from vision.camera_feed import CameraFeed
 from vision.detector import build_detector
 from vision.grasp_demo import load_grasp_demonstration
-from vision.servo import ModelDetector, servo_to_pregrasp
+from vision.servo import ModelDetector, latency_ms, servo_to_pregrasp
 from vision.servo_law import ServoConfig
 from vision.training import load_model
 
 
 def _percentiles(values_ms: list[float]) -> dict[str, float | None]:
-    if not values_ms:
-        return {"p50": None, "p99": None, "count": 0}
-    array = np.array(values_ms)
-    return {
-        "p50": round(float(np.percentile(array, 50)), 2),
-        "p99": round(float(np.percentile(array, 99)), 2),
-        "count": len(values_ms),
-    }
+    return {**latency_ms(values_ms), "count": len(values_ms)}
 
 
 def run_servo_bench(demo_path: Path, model_path: Path | None, runs: int) -> dict[str, Any]:
