@@ -58,7 +58,9 @@ def test_the_servo_holds_on_nothing_seen_and_reaches_the_pregrasp_on_a_grasp_see
                     timeout_s=10.0,
                 )
                 assert blind.status == "gave_up"
-                assert set(blind.statuses) == {"no_detection", "gave_up"}
+                # Nothing seen is held; a frame late under load (camera_silent) is held too.
+                assert "no_detection" in blind.statuses
+                assert set(blind.statuses) <= {"no_detection", "camera_silent", "gave_up"}
                 held = client.state(timeout_s=5.0).ee_pose
                 assert np.linalg.norm(held[:3, 3] - start[:3, 3]) < 0.003  # no lunge
                 seen = servo_to_pregrasp(client, feed, DemoLabel(demo), demo, timeout_s=40.0)
