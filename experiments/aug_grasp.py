@@ -18,7 +18,10 @@ real-time pace:
    pull along the lock's first opening motion (its slide, from the lock's kinematics: the
    judge's, never the policy's) that the knob must follow by at least 1 cm with both pads
    still on it. The paper's judge is "grasps the knob and lifts it"; these locks are
-   mounted, so the knob is moved the one way it can go.
+   mounted, so the knob is moved the one way it can go. That way runs along the closing
+   axis, so a pad can push the knob along it: this judge asks that the fingers stay closed
+   on the knob, and the full task (``experiments.aug_full``) asks that its lift, which only
+   the pads' friction carries, holds.
 
 A trial succeeds when the judge says so and no safety stop or error ended it; the reasons
 of every failure are kept per trial.
@@ -38,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from controller.client import ClientError, TetherClient
+from controller.recording import RecordingError
 from experiments import paper
 from experiments.ral import ExperimentConfig
 from experiments.results import ExperimentResult, Row
@@ -66,6 +70,8 @@ FOLLOW_M = 0.01
 LOOK_PARTS = ["table", "background", "lighting", "camera"]
 DISTRACTORS = 5
 SERVO_TIMEOUT_S = 30.0
+#: Demonstration seeds tried, from the experiment's seed on.
+DEMO_TRIES = 5
 
 
 @dataclass(frozen=True)
@@ -76,10 +82,10 @@ class Move:
     dyaw_deg: float
 
     @classmethod
-    def draw(cls, rng: np.random.Generator) -> Move:
+    def draw(cls, rng: np.random.Generator, turn_deg: tuple[float, float] = MOVE_TURN_DEG) -> Move:
         direction = rng.uniform(0.0, 2.0 * math.pi)
         shift = rng.uniform(*MOVE_SHIFT_M)
-        turn = rng.uniform(*MOVE_TURN_DEG) * rng.choice([-1.0, 1.0])
+        turn = rng.uniform(*turn_deg) * rng.choice([-1.0, 1.0])
         return cls(
             float(rng.uniform(*MOVE_AT_S)),
             float(shift * math.cos(direction)),
@@ -142,6 +148,22 @@ STRIP_FRAMES = 8
 LawFactory = Callable[[GraspDemonstration], FrameLaw]
 
 
+#: What follows a grasp with both pads on the knob: ``(client, scene, seed, goal)`` (the
+#: servo's grasp pose (4, 4)) to the trial's record of it and the reason it failed ("": it
+#: did not). ``pull_judge`` for the grasp
+#: alone; ``experiments.aug_full`` opens the mechanism.
+AfterGrasp = Callable[[TetherClient, str, int, np.ndarray], tuple[dict[str, Any], str]]
+
+
+def pull_judge(
+    client: TetherClient, scene: str, seed: int, goal: np.ndarray
+) -> tuple[dict[str, Any], str]:
+    """The grasp's judge (see the module): the knob follows a pull with both pads on it."""
+    followed = _pull(client, client.extension("sim"), scene)
+    failed = followed["followed_m"] < FOLLOW_M or followed["fingers_on_knob"] != 2
+    return {"pull": followed}, "the knob did not follow the pull" if failed else ""
+
+
 def run_trial(
     client: TetherClient,
     feed: CameraFeed,
@@ -150,16 +172,19 @@ def run_trial(
     scene: str,
     seed: int,
     strip: FrameStrip | None = None,
+    after_grasp: AfterGrasp = pull_judge,
+    turn_deg: tuple[float, float] = MOVE_TURN_DEG,
 ) -> dict[str, Any]:
     """One trial (see the module); its record, ``success`` and ``reason`` among it.
-    ``strip`` keeps some of the servo's wrist frames, for a figure."""
+    ``strip`` keeps some of the servo's wrist frames, for a figure; ``after_grasp`` judges
+    what the grasp is for; ``turn_deg`` bounds the person's turn of the mechanism."""
     sim = client.extension("sim")
     rng = np.random.default_rng(seed)
     sim.reset(seed=seed, start="free")
     sim.appearance(seed=seed, randomize=True, distractors=DISTRACTORS, parts=LOOK_PARTS)
     client.set_mode("hold")
     client.gripper_move(0.08)
-    move = Move.draw(rng)
+    move = Move.draw(rng, turn_deg)
     moved: list[str] = []
 
     def person() -> None:
@@ -191,11 +216,9 @@ def run_trial(
         if not grasp.closed or truth.fingers_on_knob != 2:
             why = grasp.reason or f"{truth.fingers_on_knob} of 2 pads on the knob"
             return _ended(record, events, why)
-        followed = _pull(client, sim, scene)
-        record["pull"] = followed
-        if followed["followed_m"] < FOLLOW_M or followed["fingers_on_knob"] != 2:
-            return _ended(record, events, "the knob did not follow the pull")
-        return _ended(record, events, "")
+        judged, reason = after_grasp(client, scene, seed, goal)
+        record.update(judged)
+        return _ended(record, events, reason)
 
 
 def _goal_error(goal: np.ndarray, truth: Any) -> dict[str, float]:
@@ -243,58 +266,120 @@ def _ended(record: dict[str, Any], events: Any, reason: str) -> dict[str, Any]:
 STOP_KINDS = frozenset({"SAFETY_STOP"})
 
 
+@dataclass(frozen=True)
+class GraspTrials:
+    """Trials of grasps: each method's servo law (name -> factory) on each scene, then
+    ``after_grasp``; ``paper`` the paper's cells ((method, scene) -> (successes, trials)).
+    ``daemon_args`` are added to each scene's daemon; ``turn_deg`` is the person's turn of
+    the mechanism (``Move``)."""
+
+    name: str
+    scenes: tuple[str, ...]
+    laws: dict[str, LawFactory]
+    demo: GraspDemonstration
+    paper: dict[tuple[str, str], tuple[int | None, int | None]]
+    after_grasp: AfterGrasp = pull_judge
+    daemon_args: tuple[str, ...] = ()
+    turn_deg: tuple[float, float] = MOVE_TURN_DEG
+
+
+def run_grasp_trials(
+    trials: GraspTrials, config: ExperimentConfig, frames_dir: Path | None = None
+) -> ExperimentResult:
+    """``config.trials`` trials per method and scene, each scene on a daemon of its own at
+    real-time pace; with ``frames_dir``, a strip of wrist frames per trial there
+    (``<method>_<scene>_<seed>.png``)."""
+    began = time.monotonic()
+    records: list[dict[str, Any]] = []
+    rows = []
+    for scene in trials.scenes:
+        own = ("--scene", scene, "--seed", str(config.seed), "--camera-hz", "15")
+        with DaemonProcess((*own, *trials.daemon_args)) as daemon:
+            with TetherClient(transport=daemon.transport) as client, client.control():
+                with CameraFeed(client.session, client.keys) as feed:
+                    for method, law_for in trials.laws.items():
+                        done = []
+                        for i in range(config.trials):
+                            seed = config.seed * 1000 + i
+                            strip = FrameStrip() if frames_dir is not None else None
+                            trial = run_trial(
+                                client,
+                                feed,
+                                trials.demo,
+                                law_for,
+                                scene,
+                                seed,
+                                strip,
+                                trials.after_grasp,
+                                trials.turn_deg,
+                            )
+                            trial["method"] = method
+                            if strip is not None and frames_dir is not None and strip.frames:
+                                trial["frames_png"] = str(
+                                    _strip_figure(strip, frames_dir, method, scene, seed, trial)
+                                )
+                            done.append(trial)
+                        records += done
+                        rows.append(
+                            Row(
+                                method,
+                                scene,
+                                "moved, cluttered",
+                                sum(t["success"] for t in done),
+                                len(done),
+                                *trials.paper.get((method, scene), (None, None)),
+                            )
+                        )
+    return ExperimentResult(trials.name, time.monotonic() - began, rows, trials=records)
+
+
+def _strip_figure(
+    strip: FrameStrip, out_dir: Path, method: str, scene: str, seed: int, trial: dict[str, Any]
+) -> Path:
+    verdict = "succeeded" if trial["success"] else trial["reason"]
+    return servo_strip_figure(
+        strip.picked(),
+        out_dir / f"{method}_{scene}_{seed}.png",
+        f"{method} on {scene}, seed {seed}: {verdict}",
+    )
+
+
+def grasp_demo(config: ExperimentConfig, scene: str, path: Path | None) -> GraspDemonstration:
+    """The grasp demonstration at ``path``, or the expert's on ``scene`` recorded into the
+    experiment's folder: the first from the experiment's seed on in which the hand closed
+    on the knob (a safety stop or a miss ends a demonstration; the person gives another).
+    Raises RuntimeError if none of ``DEMO_TRIES`` did."""
+    if path is not None:
+        return load_grasp_demonstration(path)
+    failed = []
+    for seed in range(config.seed, config.seed + DEMO_TRIES):
+        path = config.out_dir / f"grasp-demo-{scene}-{seed}.mcap"
+        if not path.exists():
+            record_demo(scene, "expert", path, seed=seed, task="grasp")
+        try:
+            return load_grasp_demonstration(path)
+        except RecordingError as exc:
+            failed.append(f"seed {seed}: {exc}")
+    raise RuntimeError(f"no grasp demonstration of {scene}: {'; '.join(failed)}")
+
+
+def detector_laws(models: dict[str, Path]) -> dict[str, LawFactory]:
+    """Our grasp servo on each detector (method name -> model file)."""
+    return {
+        name: functools.partial(detector_law, ModelDetector(load_model(path)[0]))
+        for name, path in models.items()
+    }
+
+
 def run_aug_grasp(
     config: ExperimentConfig,
     models: dict[str, Path],
     demo_path: Path | None = None,
     frames_dir: Path | None = None,
 ) -> ExperimentResult:
-    """``aug-grasp``: each method (name -> model file) on each lock, ``config.trials`` each;
-    with ``frames_dir``, a strip of wrist frames per trial there
-    (``<method>_<lock>_<seed>.png``)."""
-    began = time.monotonic()
-    if demo_path is None:
-        demo_path = config.out_dir / "aug-grasp-demo.mcap"
-        record_demo("latch_lock_1", "expert", demo_path, seed=config.seed, task="grasp")
-    demo = load_grasp_demonstration(demo_path)
-    laws: dict[str, LawFactory] = {
-        name: functools.partial(detector_law, ModelDetector(load_model(path)[0]))
-        for name, path in models.items()
-    }
-    laws["sift"] = SiftLaw
-    trials: list[dict[str, Any]] = []
-    rows = []
-    for scene in LOCKS:
-        own = ("--scene", scene, "--seed", str(config.seed), "--camera-hz", "15")
-        with DaemonProcess(own) as daemon, TetherClient(transport=daemon.transport) as client:
-            with client.control(), CameraFeed(client.session, client.keys) as feed:
-                for method, law_for in laws.items():
-                    done = []
-                    for i in range(config.trials):
-                        seed = config.seed * 1000 + i
-                        strip = FrameStrip() if frames_dir is not None else None
-                        trial = run_trial(client, feed, demo, law_for, scene, seed, strip)
-                        trial["method"] = method
-                        if strip is not None and frames_dir is not None and strip.frames:
-                            verdict = "grasped" if trial["success"] else trial["reason"]
-                            trial["frames_png"] = str(
-                                servo_strip_figure(
-                                    strip.picked(),
-                                    frames_dir / f"{method}_{scene}_{seed}.png",
-                                    f"{method} on {scene}, seed {seed}: {verdict}",
-                                )
-                            )
-                        done.append(trial)
-                    trials += done
-                    paper_cell = paper.AUG_GRASP.get((method, scene), (None, None))
-                    rows.append(
-                        Row(
-                            method,
-                            scene,
-                            "moved, cluttered",
-                            sum(t["success"] for t in done),
-                            len(done),
-                            *paper_cell,
-                        )
-                    )
-    return ExperimentResult("aug-grasp", time.monotonic() - began, rows, trials=trials)
+    """``aug-grasp``: each method (name -> model file) and SIFT-IBVS on each lock,
+    ``config.trials`` each; with ``frames_dir``, a strip of wrist frames per trial."""
+    laws = {**detector_laws(models), "sift": SiftLaw}
+    demo = grasp_demo(config, "latch_lock_1", demo_path)
+    trials = GraspTrials("aug-grasp", LOCKS, laws, demo, paper.AUG_GRASP)
+    return run_grasp_trials(trials, config, frames_dir)

@@ -63,3 +63,19 @@ AUG_GRASP: dict[tuple[str, str], tuple[int | None, int | None]] = {
     ("sift", "latch_lock_1"): (3, 10),
     ("wo_aug", "latch_lock_1"): (0, 10),
 }
+
+#: Augmentation paper, Table III (grasp, then open, a lock moved during the approach among
+#: distractors, 10 trials per lock): ours 100 %, 100 %, 70 % ("All three failures in lock 3
+#: were due to the robot failing to grasp the knob").
+AUG_FULL: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    ("ours", "latch_lock_1"): (10, 10),
+    ("ours", "latch_lock_2"): (10, 10),
+    ("ours", "latch_lock_3"): (7, 10),
+}
+
+#: Sec. V-B: grasping and opening both drawers, 10 trials each in a dynamic scene, "a 100 %
+#: success rate".
+AUG_DRAWER_FULL: dict[tuple[str, str], tuple[int | None, int | None]] = {
+    ("ours", "drawer_handle_1"): (10, 10),
+    ("ours", "drawer_handle_2"): (10, 10),
+}

@@ -9,10 +9,12 @@ would otherwise run the policy with the default gains without a word.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
+import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field
 
 from controller.ece.execution import EceGains
@@ -59,6 +61,15 @@ class Policy:
             "pfo": self.pfo.to_json(),
             "source": self.source,
         }
+
+    def turned(self, rotation: NDArray[np.float64]) -> Policy:
+        """The policy with every m̂ and f̂ turned by ``rotation`` (3, 3, base frame): the
+        same policy for the mechanism turned so, its directions being the base frame's.
+        The source says by how much (``turned_deg``)."""
+        r = np.asarray(rotation, dtype=np.float64)
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0))))
+        eces = [replace(e, motion=r @ e.motion, force=r @ e.force) for e in self.eces]
+        return replace(self, eces=eces, source={**self.source, "turned_deg": round(angle, 2)})
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_json(), indent=2) + "\n")

@@ -2,9 +2,11 @@
 
 Elements are matched by name: joints (positions, velocities, the solver's warm start),
 actuators (controls, activations), equalities (active flags and their data, such as the
-brakes' locked positions and the grasp weld's relative pose, which live in the model) and
-mocap bodies; the time carries over too. An element only the new model has keeps its
-initial state, one only the old model had is gone.
+brakes' locked positions and the grasp weld's relative pose, which live in the model),
+mocap bodies, and named geoms' contact dimension and friction (a reset sets the grasped
+knob's in the model: frictionless under the weld, the pads' friction when the hand starts
+free, ``sim.mechanisms.grasp``); the time carries over too. An element only the new model
+has keeps its initial state, one only the old model had is gone.
 """
 
 from __future__ import annotations
@@ -59,6 +61,11 @@ def carry_state(
         if mocap >= 0 and old >= 0 and old_model.body_mocapid[old] >= 0:
             new_data.mocap_pos[mocap] = old_data.mocap_pos[old_model.body_mocapid[old]]
             new_data.mocap_quat[mocap] = old_data.mocap_quat[old_model.body_mocapid[old]]
+    for geom in range(new_model.ngeom):
+        old = _same(old_model, mujoco.mjtObj.mjOBJ_GEOM, new_model.geom(geom).name)
+        if old >= 0:
+            new_model.geom_condim[geom] = old_model.geom_condim[old]
+            new_model.geom_friction[geom] = old_model.geom_friction[old]
 
 
 def _same(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:

@@ -14,6 +14,7 @@ from controller.protocol import Keys
 from learning.demonstration import color_frames, load_demonstration
 from tether.cli import build_parser, main
 from tether.commands import demo
+from tether.demos.recording import METADATA
 
 SCENE = "chain_lock_3"  # the shortest demonstration
 TOPICS = {
@@ -125,3 +126,15 @@ def test_an_unknown_scene_is_a_clear_error(
     assert main(["demo", "record", "--scene", "latch_lock_9", "--out", str(out)]) == 2
     assert "unknown scene 'latch_lock_9'" in capsys.readouterr().err
     assert Keys().state == "tether/panda/state"
+
+
+def test_a_demonstration_a_safety_stop_ends_is_kept_and_called_failed(tmp_path: Path) -> None:
+    # Drawer 1's free start with seed 0 swings the wrist past 95 % of joint 5's speed limit
+    # while the person reaches: the arm stops on its brakes and its clock stands still.
+    out = tmp_path / "stopped.mcap"
+    assert main(["demo", "record", "--grasp", "--scene", "drawer_handle_1", "--seed", "0",
+                 "--out", str(out)]) == 1  # fmt: skip
+    with out.open("rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    recorded = meta[METADATA]
+    assert recorded["stopped"] == "true" and recorded["grasped"] == "false"

@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from experiments import aug, paper
+from experiments import aug, aug_full, paper
 from experiments.ral import ended_otherwise
 from experiments.ral_methods import LearnedMethods
 from experiments.results import ExperimentResult, Row
@@ -111,10 +111,11 @@ def test_the_augmentation_experiments_take_the_first_demonstration_that_opened(
 
 def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> None:
     assert (
-        {"aug-open", "aug-drawer", "aug-chain", "aug-grasp"}
+        {"aug-open", "aug-drawer", "aug-chain", "aug-grasp", "aug-full", "aug-drawer-full"}
         <= set(NAMES)
         <= {
             *aug.EXPERIMENTS,
+            *aug_full.EXPERIMENTS,
             "aug-grasp",
             "ral-transfer",
             "ral-orientation",
@@ -137,6 +138,12 @@ def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> N
     assert [paper.AUG_GRASP[("ours", f"latch_lock_{i}")] for i in (1, 2, 3)] == [(10, 10)] * 3
     assert paper.AUG_GRASP[("sift", "latch_lock_1")] == (3, 10)
     assert paper.AUG_GRASP[("wo_aug", "latch_lock_1")] == (0, 10)
+    # Table III: 10/10, 10/10, 7/10; the drawers 100 %, the drawers moved but not turned.
+    assert [paper.AUG_FULL[("ours", f"latch_lock_{i}")][0] for i in (1, 2, 3)] == [10, 10, 7]
+    full = {t.name: t for t in aug_full.FULL_TASKS}
+    assert full["aug-drawer-full"].instances == ("drawer_handle_1", "drawer_handle_2")
+    assert full["aug-drawer-full"].turn_deg == (0.0, 0.0)
+    assert full["aug-full"].scene == "latch_lock_1"
     result = ExperimentResult(
         "aug-open",
         1.0,

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from vision.ibvs import normalized_points
 from vision.labels import Box
@@ -192,6 +193,25 @@ def calibrate_offset(views: Sequence[DemoView]) -> GraspOffset:
         float(np.median(heights)),
         len(heights),
     )
+
+
+def grasp_turn(demonstrated: Any, found: Any) -> FloatArray:
+    """The rotation (3, 3, base frame) about the found grasp's approach that takes the
+    demonstrated grasp's closing axis to the found one, wrapped to ±90°: how far the
+    mechanism turned on its mounting surface since the demonstration, as the grasps tell it
+    (a parallel gripper's two closing axes are one grasp, so a turn is known modulo half a
+    turn). Poses or rotations, (4, 4) or (3, 3)."""
+    before = np.asarray(demonstrated, dtype=np.float64)[:3, :3]
+    now = np.asarray(found, dtype=np.float64)[:3, :3]
+    z = now[:, 2]
+    y_before = before[:, 1] - (before[:, 1] @ z) * z  # in the plane across the approach
+    if np.linalg.norm(y_before) < 1e-9:
+        raise ValueError("the demonstrated closing axis lies along the found approach")
+    y_before /= np.linalg.norm(y_before)
+    angle = math.atan2(float(z @ np.cross(y_before, now[:, 1])), float(y_before @ now[:, 1]))
+    angle = (angle + math.pi / 2) % math.pi - math.pi / 2
+    turn: FloatArray = Rotation.from_rotvec(angle * z).as_matrix()
+    return turn
 
 
 def grasp_pose(

@@ -229,6 +229,20 @@ def test_a_new_look_keeps_the_arm_the_mechanism_and_the_grasp(arm: SimArm) -> No
     assert world.scene.look is None and np.array_equal(world.data.qpos[world.arm_qpos], before)
 
 
+@pytest.mark.parametrize("start", ["free", "grasp"])
+def test_a_new_look_keeps_the_knobs_friction_with_the_pads(arm: SimArm, start: str) -> None:
+    # A free start grips the knob by the pads' friction, the weld's start frictionless: a
+    # look drawn after the reset must not hand a servo's grasp a frictionless knob.
+    arm.reset_simulation(seed=0, start=start)
+    knob = arm.world.model.geom("latch_lock/knob").id
+    before = (int(arm.world.model.geom_condim[knob]), arm.world.model.geom_friction[knob].copy())
+    assert before[0] == (4 if start == "free" else 1)
+    arm.apply_appearance(AppearanceOptions(seed=3, distractors=2))
+    m = arm.world.model
+    assert int(m.geom_condim[m.geom("latch_lock/knob").id]) == before[0]
+    assert np.array_equal(m.geom_friction[m.geom("latch_lock/knob").id], before[1])
+
+
 def test_the_oracle_still_opens_the_lock_among_distractors(arm: SimArm) -> None:
     arm.apply_appearance(AppearanceOptions(seed=2, distractors=6))
     law = CartesianImpedance(ImpedanceGains(translational_n_per_m=2000, rotational_nm_per_rad=60))

@@ -15,6 +15,7 @@ from vision.grasp_target import (
     centre_depth_m,
     grasp_pose,
     grasp_rotation,
+    grasp_turn,
 )
 
 
@@ -66,3 +67,20 @@ def test_a_hole_at_the_centre_gives_no_depth_and_no_pose() -> None:
         )
     with pytest.raises(ValueError, match="at least 2"):
         calibrate_offset([DemoView(box, depth, K, camera, grasp)])
+
+
+@pytest.mark.parametrize("turn_deg", [0.0, 25.0, -30.0, 80.0])
+def test_the_turn_between_two_grasps_is_the_mechanisms_modulo_half_a_turn(
+    turn_deg: float,
+) -> None:
+    demonstrated, found = grasp_at(10.0), grasp_at(10.0 + turn_deg)
+    flipped = found.copy()
+    flipped[:3, :2] *= -1.0  # the same grasp, the closing axis the other way
+    for grasp in (found, flipped):
+        turn = grasp_turn(demonstrated, grasp)
+        assert np.allclose(turn @ demonstrated[:3, 1], found[:3, 1], atol=1e-9) or np.allclose(
+            turn @ demonstrated[:3, 1], -found[:3, 1], atol=1e-9
+        )
+        angle = math.degrees(math.acos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))
+        assert angle == pytest.approx(abs(turn_deg), abs=1e-6)
+        assert np.allclose(turn @ DOWN, DOWN)  # about the approach

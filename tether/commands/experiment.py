@@ -2,9 +2,11 @@
 the paper's, and save JSON (with every trial) and a PNG.
 
 ``ral-*`` are the RA-L paper's tables (``experiments/ral.py``); ``aug-*`` the augmentation
-paper's opening experiments (``experiments/aug.py``) and its grasping one (``aug-grasp
+paper's opening experiments (``experiments/aug.py``), its grasping one (``aug-grasp
 --model ours.pt [--wo-model wo.pt] [--grasp-demo grasp.mcap]``,
-``experiments/aug_grasp.py``). ``sweep --specs DIR (--policy FILE |
+``experiments/aug_grasp.py``) and its full tasks, the grasp then the opening (``aug-full``
+and ``aug-drawer-full --model ours.pt [--grasp-demo grasp.mcap]``,
+``experiments/aug_full.py``). ``sweep --specs DIR (--policy FILE |
 --demo DEMO --method M)`` runs one policy on every mechanism spec in a folder, a row per spec
 (``experiments/sweep.py``). ``--cluster ADDRESS`` runs the trials on a Ray cluster
 (``experiments/cluster.py``)."""
@@ -31,6 +33,8 @@ PAPER_TRIALS = {
     "aug-drawer": 10,
     "aug-chain": 10,
     "aug-grasp": 10,
+    "aug-full": 10,
+    "aug-drawer-full": 10,
 }
 NAMES = (*PAPER_TRIALS, "sweep")
 SWEEP_TRIALS = 10
@@ -68,7 +72,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--policy", type=Path, help="the policy file to run on each")
     sweep.add_argument("--demo", type=Path, help="a demonstration to learn --method from")
     sweep.add_argument("--method", default="ours", help="with --demo: ours, dmp, ... (ours)")
-    grasp = parser.add_argument_group("aug-grasp")
+    grasp = parser.add_argument_group("aug-grasp, aug-full, aug-drawer-full")
     grasp.add_argument("--model", type=Path, help="our detector (tether vision train)")
     grasp.add_argument(
         "--wo-model", type=Path, help="the same network trained on the demonstration alone"
@@ -99,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
     config = ExperimentConfig(trials, args.jobs, args.seed, args.out_dir, args.cluster, args.view)
     if args.name == "aug-grasp":
         result = _aug_grasp(args, config)
+    elif args.name in ("aug-full", "aug-drawer-full"):
+        from experiments.aug_full import EXPERIMENTS as FULL
+
+        if args.model is None:
+            raise ValueError(f"{args.name}: --model (our trained detector) is required")
+        result = FULL[args.name](config, args.model, args.grasp_demo, args.save_frames)
     elif args.name == "sweep":
         from experiments.sweep import run_sweep
 

@@ -125,21 +125,29 @@ def record_demo(
         }
         topics = (*TOPICS, "gripper") if task == "grasp" else TOPICS
         started = sim.demonstrate(teacher, out.name, seed, topics, overwrite=True, task=task)
-        done_at = _wait_for_the_demonstrator(sim, max_duration_s, progress)
+        done_at, stopped = _wait_for_the_demonstrator(sim, max_duration_s, progress)
+        if stopped:
+            meta["stopped"] = "true"  # a safety stop ended it: the demonstration failed
         truth = sim.ground_truth()
         if task == "grasp":
-            opened = sim.demonstrator().opened and _close_the_gripper(demo_client, progress)
+            opened = (
+                not stopped
+                and sim.demonstrator().opened
+                and _close_the_gripper(demo_client, progress)
+            )
             done_at = _sim_time(demo_client)
             meta["grasped"] = str(opened).lower()
         else:
-            opened = truth.is_open
+            opened = truth.is_open and not stopped
             meta["opened"] = str(opened).lower()
         # End on the device clock, a fixed tail after the demonstrator let go or gave up
         # (or the fingers closed): a seeded recording of an opening then holds the very
         # same samples every time.
-        duration = done_at + TAIL_S
+        duration = done_at if stopped else done_at + TAIL_S
         meta |= {"duration_s": f"{duration:.3f}", "mechanism": truth.type}
-        summary = demo_client.stop_recording(started.name, {METADATA: meta}, at_time_s=duration)
+        # A stopped arm's clock stands still at fast pace: that recording ends where it is.
+        end_at = None if stopped else duration
+        summary = demo_client.stop_recording(started.name, {METADATA: meta}, at_time_s=end_at)
         demo_client.set_mode("hold")
         if not _same_file(Path(started.path), out):
             demo_client.fetch_recording(started.name, out)
@@ -174,9 +182,10 @@ def _close_the_gripper(client: TetherClient, progress: Callable[[str], None] | N
 
 def _wait_for_the_demonstrator(
     sim: SimClient, max_duration_s: float, progress: Callable[[str], None] | None
-) -> float:
+) -> tuple[float, bool]:
     """The device time [s] at which the demonstrator was done (or gave up, or ran out of
-    ``max_duration_s``), telling ``progress`` its phases."""
+    ``max_duration_s``), telling ``progress`` its phases; and whether the arm stopped on a
+    safety stop instead (its clock then stands still at fast pace: nothing more comes)."""
     told = 0
     while True:
         status = sim.demonstrator()
@@ -186,10 +195,14 @@ def _wait_for_the_demonstrator(
                 progress(f"{event.time_s:6.2f} s  {event.message}")
         told = len(events)
         if status.done and events:
-            return events[-1].time_s  # the demonstrator's last word
-        now = _sim_time(sim.client)
-        if now > max_duration_s:
-            return now
+            return events[-1].time_s, False  # the demonstrator's last word
+        state = sim.client.state(timeout_s=5.0)
+        if state.mode == "stopped":
+            if progress is not None:
+                progress(f"{state.time_s:6.2f} s  the arm stopped (a safety stop): no demo")
+            return float(state.time_s), True
+        if state.time_s > max_duration_s:
+            return float(state.time_s), False
         time.sleep(0.02)
 
 
