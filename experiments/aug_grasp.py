@@ -119,17 +119,27 @@ def _opening_in_grasp_frame(scene: str) -> tuple[float, float, float]:
 
 class FrameStrip:
     """Every ``every``-th wrist frame of a servo run with its status, for
-    ``vision.figures.servo_strip_figure`` (at most ``STRIP_FRAMES``, evenly spread)."""
+    ``vision.figures.servo_strip_figure`` (at most ``STRIP_FRAMES``, evenly spread), and the
+    scene camera's pictures at the trial's turns (``snap``)."""
 
     def __init__(self, every: int = 3) -> None:
         self.every = every
         self.frames: list[tuple[np.ndarray, str]] = []
+        self.scene: list[tuple[np.ndarray, str]] = []
         self._seen = 0
 
     def add(self, frame: CameraFrame, step: ServoStep) -> None:
         if self._seen % self.every == 0 or step.status.value in ("reached", "gave_up"):
             self.frames.append((frame.color, f"{self._seen}: {step.status.value}"))
         self._seen += 1
+
+    def snap(self, sim: Any, caption: str) -> None:
+        """The scene camera's picture now (``srv/sim/snapshot``); a failed one is a blank
+        with the error in its caption: the figure must not end a trial."""
+        try:
+            self.scene.append((sim.snapshot(), caption))
+        except ClientError as exc:
+            self.scene.append((np.zeros((240, 320, 3), np.uint8), f"{caption}: {exc}"[:60]))
 
     def picked(self) -> list[tuple[np.ndarray, str]]:
         if len(self.frames) <= STRIP_FRAMES:
@@ -195,6 +205,8 @@ def run_trial(
             moved.append(f"not moved: {exc}")
 
     record: dict[str, Any] = {"scene": scene, "seed": seed, "move": move.__dict__}
+    snap = strip.snap if strip is not None else lambda sim, caption: None
+    snap(sim, "start")
     with client.events() as events:
         timer = threading.Timer(move.at_s, person)
         timer.start()
@@ -205,6 +217,7 @@ def run_trial(
             timer.join()
         record["servo"] = servo.to_json()
         record["moved"] = moved[0] if moved else "not moved"
+        snap(sim, f"servo {servo.status}")
         if servo.status != "reached" or servo.goal is None:
             return _ended(record, events, f"servo {servo.status}")
         goal = np.array(servo.goal)
@@ -213,11 +226,13 @@ def run_trial(
         record["grasp"] = grasp.to_json()
         truth = sim.ground_truth()
         record["fingers_on_knob"] = int(truth.fingers_on_knob)
+        snap(sim, f"closed, {truth.fingers_on_knob} pads on")
         if not grasp.closed or truth.fingers_on_knob != 2:
             why = grasp.reason or f"{truth.fingers_on_knob} of 2 pads on the knob"
             return _ended(record, events, why)
         judged, reason = after_grasp(client, scene, seed, goal)
         record.update(judged)
+        snap(sim, reason or "succeeded")
         return _ended(record, events, reason)
 
 
@@ -340,7 +355,8 @@ def _strip_figure(
     return servo_strip_figure(
         strip.picked(),
         out_dir / f"{method}_{scene}_{seed}.png",
-        f"{method} on {scene}, seed {seed}: {verdict}",
+        f"{method} on {scene}, seed {seed}: {verdict} (wrist camera; scene camera below)",
+        strip.scene,
     )
 
 

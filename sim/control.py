@@ -10,6 +10,9 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
 from sim.appearance.look import AppearanceOptions, Look
 
 #: Where ``reset_simulation`` may put the hand.
@@ -47,6 +50,11 @@ class SimulationControl(ABC):
         (``sim.mechanisms.placement``); a reset puts it back. Returns the grasp's new
         position [m]. Raises ValueError naming a bad move, a scene without a mechanism, or
         the hand touching it."""
+
+    @abstractmethod
+    def scene_snapshot(self, width: int, height: int) -> NDArray[np.uint8]:
+        """The scene camera's colour image now (H, W, 3), for a trial's figures
+        (``sim.snapshot``). Raises ValueError naming a bad size."""
 
     @abstractmethod
     def ground_truth(self) -> dict[str, object]:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controller.client import ClientError
 from experiments.aug_grasp import (
     MOVE_AT_S,
     MOVE_SHIFT_M,
@@ -66,3 +67,21 @@ def test_a_trials_strip_keeps_a_few_frames_the_last_among_them(tmp_path: Path) -
     assert picked[0][1] == "0: tracking" and picked[-1][1] == "59: reached"
     png = servo_strip_figure(picked, tmp_path / "strip.png", "ours on latch_lock_1")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    class Sim:  # the scene camera: a picture, then a refusal
+        def __init__(self) -> None:
+            self.calls = 0
+
+        def snapshot(self) -> np.ndarray:
+            self.calls += 1
+            if self.calls > 1:
+                raise ClientError("sim/snapshot: renderer gone")
+            return np.full((240, 320, 3), 200, np.uint8)
+
+    sim = Sim()
+    strip.snap(sim, "start")
+    strip.snap(sim, "servo reached")
+    assert [caption for _, caption in strip.scene][0] == "start"
+    assert "renderer gone" in strip.scene[1][1] and not strip.scene[1][0].any()
+    both = servo_strip_figure(picked, tmp_path / "both.png", "with the scene", strip.scene)
+    assert both.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

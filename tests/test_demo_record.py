@@ -110,7 +110,9 @@ def test_demo_show_plots_position_and_force(
 
 def test_demo_without_a_subcommand_still_runs_the_main_job() -> None:
     args = build_parser().parse_args(["demo", "--trials", "1"])
-    assert args.run is demo.run_learning_demo
+    assert args.run is demo.run_augmentation_demo and args.trials == 1
+    ral = build_parser().parse_args(["demo", "ral", "--trials", "3", "--teacher", "expert"])
+    assert ral.run is demo.run_learning_demo and (ral.trials, ral.teacher) == (3, "expert")
     record = build_parser().parse_args(["demo", "record", "--scene", SCENE, "--out", "x.mcap"])
     assert (
         record.run is not demo.run_learning_demo

@@ -141,8 +141,9 @@ def test_the_vocabulary_check_catches_a_sim_word(tmp_path: Path) -> None:
 
 
 def test_the_cli_starts_without_the_vision_extra() -> None:
-    """torch, torchvision and OpenCV come with the vision extra only; the sim demo's set-up
-    leaves them out, so nothing but a vision command's own run may import them."""
+    """torch, torchvision and OpenCV come with the vision extra only (the main job's set-up
+    installs it; a robot PC running only the daemon need not), so nothing but a vision
+    command's own run may import them."""
     blocked = "import sys\nfor m in ('torch', 'torchvision', 'cv2'):\n    sys.modules[m] = None\n"
     run = blocked + "from tether.cli import main\nraise SystemExit(main(['--help']))\n"
     done = subprocess.run([sys.executable, "-c", run], capture_output=True, text=True, check=False)

@@ -133,17 +133,27 @@ def cone_figure(
 
 
 def servo_strip_figure(
-    frames: list[tuple[NDArray[np.uint8], str]], out_png: str | Path, title: str = ""
+    frames: list[tuple[NDArray[np.uint8], str]],
+    out_png: str | Path,
+    title: str = "",
+    scene: list[tuple[NDArray[np.uint8], str]] | None = None,
 ) -> Path:
     """A row of wrist frames (colour (H, W, 3), caption) of one servo run, in time order:
-    what the camera saw on the way to the grasp, or to a failure."""
+    what the camera saw on the way to the grasp, or to a failure; with ``scene``, a second
+    row of the scene camera's pictures of the trial, as a person beside the table saw it."""
     if not frames:
         raise ValueError("no frames to show")
-    fig, axes = plt.subplots(1, len(frames), figsize=(2.2 * len(frames), 2.1), squeeze=False)
-    for ax, (color, caption) in zip(axes.flat, frames, strict=True):
-        ax.imshow(color)
-        ax.set_title(caption, fontsize=7)
-        ax.axis("off")
+    rows = [frames] if not scene else [frames, scene]
+    columns = max(len(r) for r in rows)
+    fig, axes = plt.subplots(
+        len(rows), columns, figsize=(2.2 * columns, 2.1 * len(rows)), squeeze=False
+    )
+    for row, shown in zip(axes, rows, strict=True):
+        for ax in row:
+            ax.axis("off")
+        for ax, (color, caption) in zip(row, shown, strict=False):
+            ax.imshow(color)
+            ax.set_title(caption, fontsize=7)
     if title:
         fig.suptitle(title, fontsize=9)
     return _save(fig, out_png, dpi=90)

@@ -37,6 +37,7 @@ from sim.grasp_teacher import GraspTeacher
 from sim.mechanisms.placement import move_mechanism
 from sim.rig.hand import flange_to_ee
 from sim.rig.names import RigNames
+from sim.snapshot import SceneSnapshots
 from sim.teacher import Teacher
 from sim.world import Pace, SimWorld
 
@@ -124,6 +125,7 @@ class SimArm(Arm, SimulationControl):
         super().__init__()
         self._attachment = WorldAttachment(world, scene, pace, seed)
         self._teacher: Teacher | GraspTeacher | None = None
+        self._snapshots: SceneSnapshots | None = None
         self._errors: tuple[str, ...] = ()
         self._tau_d = np.zeros(7)
         self._q_d = np.zeros(7)
@@ -172,6 +174,9 @@ class SimArm(Arm, SimulationControl):
 
     def _close(self) -> None:
         self._stop_demonstrator()
+        if self._snapshots is not None:
+            self._snapshots.close()
+            self._snapshots = None
         self._world.remove_reset_listener(self._on_reset)
         self._attachment.release()
 
@@ -269,6 +274,11 @@ class SimArm(Arm, SimulationControl):
         with world.lock:
             grasp = move_mechanism(world.model, world.data, mechanism, dx_m, dy_m, dyaw_rad)
         return [float(v) for v in grasp]
+
+    def scene_snapshot(self, width: int, height: int) -> NDArray[np.uint8]:
+        if self._snapshots is None:
+            self._snapshots = SceneSnapshots(self.world)
+        return self._snapshots.take(width, height)
 
     def ground_truth(self) -> dict[str, object]:
         world = self.world

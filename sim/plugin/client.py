@@ -16,6 +16,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
 from controller.client import TetherClient
 from sim.plugin import sim_pb2 as spb
 
@@ -118,6 +121,14 @@ class SimClient:
         request = spb.MoveRequest(dx_m=dx_m, dy_m=dy_m, dyaw_deg=dyaw_deg)
         reply: spb.MoveReply = self.client.call("sim/move", request, spb.MoveReply)
         return reply
+
+    def snapshot(self, width: int = 320, height: int = 240) -> NDArray[np.uint8]:
+        """The scene camera's colour image now (height, width, 3), for a trial's figures
+        (``sim/snapshot``)."""
+        request = spb.SnapshotRequest(width=width, height=height)
+        reply = self.client.call("sim/snapshot", request, spb.SnapshotReply, SCENE_TIMEOUT_S)
+        image = np.frombuffer(reply.rgb8, np.uint8)
+        return image.reshape(reply.height, reply.width, 3)
 
     def ground_truth(self) -> spb.GroundTruthReply:
         """The simulator's mechanism state. For experiments judging success; a policy must

@@ -121,6 +121,7 @@ class SimPlugin(DaemonPlugin):
             "sim/ground_truth": (services.ground_truth, "quick"),
             "sim/appearance": (services.appearance, "slow"),
             "sim/move": (services.move, "quick"),
+            "sim/snapshot": (services.snapshot, "slow"),
         }
         return {
             name: Service(handler, SIM_SERVICES[name][0], lane)  # type: ignore[arg-type]
@@ -278,6 +279,18 @@ class _SimServices:
 
         reply: spb.MoveReply = self.loop.call(move, LOOP_TIMEOUT_S)
         return reply
+
+    def snapshot(self, request: spb.SnapshotRequest) -> spb.SnapshotReply:
+        """The scene camera's picture (``SimulationControl.scene_snapshot``), rendered in a
+        process of its own while the loop runs on."""
+        width, height = (request.width, request.height) if request.width else (320, 240)
+        truth: dict[str, Any] = self.plugin.sim.ground_truth()
+        time_s = float(truth["time_s"])
+        try:
+            image = self.plugin.sim.scene_snapshot(width, height)
+        except ValueError as exc:
+            raise RequestError("width", str(exc)) from None
+        return spb.SnapshotReply(width=width, height=height, rgb8=image.tobytes(), time_s=time_s)
 
     def ground_truth(self, request: spb.GroundTruthRequest) -> spb.GroundTruthReply:
         truth: dict[str, Any] = self.plugin.sim.ground_truth()

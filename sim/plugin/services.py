@@ -14,4 +14,5 @@ SIM_SERVICES: dict[str, tuple[type[Message], type[Message]]] = {
     "sim/ground_truth": (spb.GroundTruthRequest, spb.GroundTruthReply),
     "sim/appearance": (spb.AppearanceRequest, spb.AppearanceReply),
     "sim/move": (spb.MoveRequest, spb.MoveReply),
+    "sim/snapshot": (spb.SnapshotRequest, spb.SnapshotReply),
 }

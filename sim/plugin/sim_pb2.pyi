@@ -177,6 +177,28 @@ class MoveReply(_message.Message):
     grasp_position_m: _containers.RepeatedScalarFieldContainer[float]
     def __init__(self, grasp_position_m: _Optional[_Iterable[float]] = ...) -> None: ...
 
+class SnapshotRequest(_message.Message):
+    __slots__ = ("width", "height", "client")
+    WIDTH_FIELD_NUMBER: _ClassVar[int]
+    HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_FIELD_NUMBER: _ClassVar[int]
+    width: int
+    height: int
+    client: str
+    def __init__(self, width: _Optional[int] = ..., height: _Optional[int] = ..., client: _Optional[str] = ...) -> None: ...
+
+class SnapshotReply(_message.Message):
+    __slots__ = ("width", "height", "rgb8", "time_s")
+    WIDTH_FIELD_NUMBER: _ClassVar[int]
+    HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    RGB8_FIELD_NUMBER: _ClassVar[int]
+    TIME_S_FIELD_NUMBER: _ClassVar[int]
+    width: int
+    height: int
+    rgb8: bytes
+    time_s: float
+    def __init__(self, width: _Optional[int] = ..., height: _Optional[int] = ..., rgb8: _Optional[bytes] = ..., time_s: _Optional[float] = ...) -> None: ...
+
 class GroundTruthRequest(_message.Message):
     __slots__ = ("client",)
     CLIENT_FIELD_NUMBER: _ClassVar[int]

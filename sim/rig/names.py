@@ -19,6 +19,8 @@ class RigNames:
     FT_SITE = "ft_sensor"
     TEACH_HANDLE_SITE = "teach_handle"
     CAMERA = "wrist_camera"
+    #: A fixed camera on the scene, as a person beside the table sees it (trial figures).
+    SCENE_CAMERA = "scene_camera"
     TABLE = "table"
 
     #: Collision bits: the world (table, mechanisms), the arm links, the hand.

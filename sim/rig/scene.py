@@ -8,10 +8,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import mujoco
+import numpy as np
 
 from sim.rig.hand import CameraMount, add_gripper_drive, add_wrist
 from sim.rig.names import RigNames
 from sim.rig.panda import add_arm_motors, add_brakes, add_panda
+from sim.rig.transforms import frame_from_z_x, quat_wxyz_from_matrix
+
+#: The scene camera: in front of the table and to the robot's right, looking at where the
+#: mechanisms stand [m].
+SCENE_CAMERA_AT_M = (1.15, -0.6, 0.5)
+SCENE_CAMERA_LOOKS_AT_M = (0.5, 0.0, 0.05)
+SCENE_CAMERA_FOVY_DEG = 45.0
 
 #: Table top at z = 0 (the robot base stands on it), extending in front of the robot.
 TABLE_HALF_SIZE_M = (0.55, 0.75, 0.02)
@@ -68,9 +76,23 @@ def build_rig_spec(config: RigConfig | None = None) -> mujoco.MjSpec:
         contype=RigNames.BIT_WORLD,
         conaffinity=RigNames.BIT_WORLD | RigNames.BIT_ARM | RigNames.BIT_HAND,
     )
+    _add_scene_camera(world)
     link7 = add_panda(world)
     add_wrist(link7, config.camera)
     add_arm_motors(spec)
     add_brakes(spec)
     add_gripper_drive(spec)
     return spec
+
+
+def _add_scene_camera(world: mujoco.MjsBody) -> None:
+    at, target = np.array(SCENE_CAMERA_AT_M), np.array(SCENE_CAMERA_LOOKS_AT_M)
+    look = (target - at) / np.linalg.norm(target - at)
+    # MuJoCo cameras look along -z with +y up: z back along the view, x to its right.
+    rotation = frame_from_z_x(-look, np.cross(look, [0.0, 0.0, 1.0]))
+    world.add_camera(
+        name=RigNames.SCENE_CAMERA,
+        pos=list(at),
+        quat=quat_wxyz_from_matrix(rotation),
+        fovy=SCENE_CAMERA_FOVY_DEG,
+    )

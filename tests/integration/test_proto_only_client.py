@@ -63,6 +63,7 @@ CLIENT = textwrap.dedent(
         ("sim/demonstrator", spb.DemonstratorRequest(), spb.DemonstratorReply),
         ("sim/ground_truth", spb.GroundTruthRequest(), spb.GroundTruthReply),
         ("sim/appearance", spb.AppearanceRequest(), spb.AppearanceReply),
+        ("sim/snapshot", spb.SnapshotRequest(width=64, height=48), spb.SnapshotReply),
         # The empty scene has no mechanism to demonstrate on: the answer is an Error.
         ("sim/demonstrate", spb.DemonstrateRequest(style="expert", name="demo.mcap"),
          spb.DemonstrateReply),

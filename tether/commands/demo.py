@@ -1,7 +1,8 @@
-"""``tether demo``: the main job, one-shot learning from demonstration in sim, and
+"""``tether demo``: the main job, the augmentation paper's pipeline in sim
+(``tether.demos.augmentation_pipeline``); ``tether demo ral``: the RA-L paper's; and
 ``tether demo rig``: a tour of the rig through the daemon.
 
-``tether demo``: the controller daemon records a forceful kinesthetic demonstration on
+``tether demo ral``: the controller daemon records a forceful kinesthetic demonstration on
 latch_lock_1 (the simulated person guiding the arm in teach mode), the RA-L pipeline learns
 a hybrid automaton of ECEs from it, and the policy runs through the daemon on latch locks
 1–5 (randomised placement and friction, a few trials each). It prints the table beside the
@@ -37,29 +38,52 @@ CORNERS = ((SQUARE_SIDE_M, 0.0), (SQUARE_SIDE_M, -SQUARE_SIDE_M), (0.0, -SQUARE_
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
-        "demo", help="the main job: record a demo, learn from it, open locks 1-5 with it"
+        "demo",
+        help="the main job: demonstrate a grasp and an opening, augment both, then grasp and "
+        "open latch locks 1-3",
     )
-    parser.add_argument("--trials", type=int, default=2, help="trials per lock")
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes for the trials")
-    parser.add_argument("--seed", type=int, default=0, help="seeds the demonstration and trials")
-    parser.add_argument(
-        "--out-dir", type=Path, default=Path("out/demo"), help="demo, policy, table"
+    parser.add_argument("--images", type=int, default=400, help="augmented images (2500)")
+    parser.add_argument("--epochs", type=int, default=8, help="detector training epochs (10)")
+    parser.add_argument("--trials", type=int, default=2, help="full-task trials per lock (10)")
+    parser.add_argument("--seed", type=int, default=0, help="seeds the demonstrations and trials")
+    parser.add_argument("--out-dir", type=Path, default=Path("out/demo"), help="everything made")
+    parser.set_defaults(run=run_augmentation_demo)
+    subcommands = demo_record.add_subcommands(parser)  # tether demo record | show
+    ral = subcommands.add_parser(
+        "ral", help="the RA-L pipeline: record a demo, learn from it, open locks 1-5 with it"
     )
-    parser.add_argument(
+    ral.add_argument("--trials", type=int, default=2, help="trials per lock")
+    ral.add_argument("--jobs", type=int, default=2, help="worker processes for the trials")
+    ral.add_argument("--seed", type=int, default=0, help="seeds the demonstration and trials")
+    ral.add_argument("--out-dir", type=Path, default=Path("out/demo-ral"), help="demo, policy")
+    ral.add_argument(
         "--teacher",
         choices=["forceful", "expert"],
         default="forceful",
         help="forceful: the RA-L pipeline alone; expert (little force across the motion): "
         "the demonstration is augmented on the robot first",
     )
-    parser.add_argument("--json", action="store_true", help="print the table as JSON")
-    parser.set_defaults(run=run_learning_demo)
-    subcommands = demo_record.add_subcommands(parser)  # tether demo record | show
+    ral.add_argument("--json", action="store_true", help="print the table as JSON")
+    ral.set_defaults(run=run_learning_demo)
     rig = subcommands.add_parser("rig", help="a tour of the sim rig through the daemon")
     rig.add_argument("--pace", choices=["realtime", "fast"], default="realtime")
     rig.add_argument("--seed", type=int, default=0)
     rig.add_argument("--json", action="store_true", help="print the summary as JSON")
     rig.set_defaults(run=run)
+
+
+def run_augmentation_demo(args: argparse.Namespace) -> int:
+    """The augmentation paper's pipeline (``tether.demos.augmentation_pipeline``)."""
+    from tether.cli import main
+    from tether.demos.augmentation_pipeline import PipelineConfig, run_pipeline
+
+    for name, value, most in (("images", args.images, 100_000), ("epochs", args.epochs, 100)):
+        if not 2 <= value <= most:
+            raise ValueError(f"--{name}: {value} outside [2, {most}]")
+    if not 1 <= args.trials <= 100:
+        raise ValueError(f"--trials: {args.trials} outside [1, 100]")
+    config = PipelineConfig(args.out_dir, args.seed, args.images, args.epochs, args.trials)
+    return run_pipeline(config, main, lambda line: print(line, flush=True))
 
 
 def run_learning_demo(args: argparse.Namespace) -> int:

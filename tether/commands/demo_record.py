@@ -12,7 +12,7 @@ from pathlib import Path
 def add_subcommands(demo: argparse.ArgumentParser) -> argparse._SubParsersAction:
     """Give ``tether demo`` its ``record`` and ``show`` subcommands (without one, ``tether
     demo`` still runs the main job)."""
-    sub = demo.add_subparsers(dest="demo_command", metavar="{record,show}")
+    sub = demo.add_subparsers(dest="demo_command", metavar="{record,show,ral,rig}")
     record = sub.add_parser("record", help="record a demonstration by the scripted teacher")
     record.add_argument("--scene", required=True, help="scene name or mechanism spec file")
     record.add_argument("--teacher", choices=["expert", "forceful"], default="expert")

@@ -87,8 +87,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.aug import EXPERIMENTS as AUG
-    from experiments.ral import EXPERIMENTS, ExperimentConfig
+    result = _run(args, _config(args))
+    json_path, png_path = result.save(args.out_dir)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        print(result.table())
+        print(f"wrote {json_path} and {png_path}")
+    return 0
+
+
+def _config(args: argparse.Namespace) -> ExperimentConfig:
+    from experiments.ral import ExperimentConfig
 
     default = SWEEP_TRIALS if args.name == "sweep" else PAPER_TRIALS.get(args.name, 10)
     trials = default if args.trials is None else args.trials
@@ -100,32 +110,30 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--cluster: an empty address (try auto, HOST:PORT or local)")
     if args.view and args.cluster is not None:
         raise ValueError("--view: watches a local worker; leave it out with --cluster")
-    config = ExperimentConfig(trials, args.jobs, args.seed, args.out_dir, args.cluster, args.view)
+    return ExperimentConfig(trials, args.jobs, args.seed, args.out_dir, args.cluster, args.view)
+
+
+def _run(args: argparse.Namespace, config: ExperimentConfig) -> ExperimentResult:
+    from experiments.aug import EXPERIMENTS as AUG
+    from experiments.ral import EXPERIMENTS
+
     if args.name == "aug-grasp":
-        result = _aug_grasp(args, config)
-    elif args.name in ("aug-full", "aug-drawer-full"):
+        return _aug_grasp(args, config)
+    if args.name in ("aug-full", "aug-drawer-full"):
         from experiments.aug_full import EXPERIMENTS as FULL
 
         if args.model is None:
             raise ValueError(f"{args.name}: --model (our trained detector) is required")
-        result = FULL[args.name](config, args.model, args.grasp_demo, args.save_frames)
-    elif args.name == "sweep":
+        return FULL[args.name](config, args.model, args.grasp_demo, args.save_frames)
+    if args.name == "sweep":
         from experiments.sweep import run_sweep
 
         if args.specs is None:
             raise ValueError("sweep: --specs DIR is required")
-        result = run_sweep(args.specs, config, args.policy, args.demo, args.method)
-    else:
-        if args.specs or args.policy or args.demo:
-            raise ValueError(f"{args.name}: --specs, --policy and --demo are for sweep")
-        result = {**EXPERIMENTS, **AUG}[args.name](config)
-    json_path, png_path = result.save(args.out_dir)
-    if args.json:
-        print(json.dumps(result.to_json()))
-    else:
-        print(result.table())
-        print(f"wrote {json_path} and {png_path}")
-    return 0
+        return run_sweep(args.specs, config, args.policy, args.demo, args.method)
+    if args.specs or args.policy or args.demo:
+        raise ValueError(f"{args.name}: --specs, --policy and --demo are for sweep")
+    return {**EXPERIMENTS, **AUG}[args.name](config)
 
 
 def _aug_grasp(args: argparse.Namespace, config: ExperimentConfig) -> ExperimentResult:
