@@ -1,6 +1,6 @@
-"""The grasping experiment's pieces that need no daemon: the person's move is drawn within
-the paper's ranges, and the judge's pull follows the lock's slide however the lock was
-turned, and a trial's strip of wrist frames."""
+"""The grasping experiment's pieces: the person's move is drawn within the paper's ranges,
+the judge's pull follows the lock's slide however the lock was turned and passes a grasp
+but not an open hand, and a trial's strip of wrist and scene frames."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.client import ClientError
+from controller.client import ClientError, TetherClient
 from experiments.aug_grasp import (
     MOVE_AT_S,
     MOVE_SHIFT_M,
@@ -19,12 +19,17 @@ from experiments.aug_grasp import (
     FrameStrip,
     Move,
     pull_direction,
+    pull_judge,
 )
+from experiments.ral_worker import daemon_args
 from sim.mechanisms import MechanismState
 from sim.scenes import load_scene
+from tether.daemon_process import DaemonProcess
 from vision.camera_feed import CameraFrame
+from vision.collect import move_spec
 from vision.figures import servo_strip_figure
-from vision.servo_law import ServoStatus, ServoStep
+from vision.servo import approach_spec
+from vision.servo_law import ServoStatus, ServoStep, standoff
 
 
 def test_the_move_is_drawn_within_the_papers_ranges_both_ways() -> None:
@@ -81,7 +86,30 @@ def test_a_trials_strip_keeps_a_few_frames_the_last_among_them(tmp_path: Path) -
     sim = Sim()
     strip.snap(sim, "start")
     strip.snap(sim, "servo reached")
-    assert [caption for _, caption in strip.scene][0] == "start"
+    assert strip.scene[0][1] == "start"
     assert "renderer gone" in strip.scene[1][1] and not strip.scene[1][0].any()
     both = servo_strip_figure(picked, tmp_path / "both.png", "with the scene", strip.scene)
     assert both.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_judge_passes_a_closed_grasp_and_fails_an_open_hand() -> None:
+    # Ground truth places the hand (the judge's side, never a policy's): straight in to
+    # lock 1's grasp from the free start, then the judge's pull, with and without a grasp.
+    with DaemonProcess(daemon_args("latch_lock_1", 0)) as daemon:
+        with TetherClient(transport=daemon.transport) as client, client.control():
+            sim = client.extension("sim")
+            verdicts = []
+            for close in (True, False):
+                sim.reset(seed=0, start="free")
+                client.set_mode("hold")
+                goal = np.array(sim.ground_truth().grasp_frame).reshape(4, 4)
+                client.run_skill(move_spec(standoff(goal, 0.15)))
+                client.run_skill(approach_spec(goal))
+                if close:
+                    client.gripper_grasp(0.01, force_n=20.0, epsilon_inner_m=0.01,
+                                         epsilon_outer_m=0.01)  # fmt: skip
+                    assert sim.ground_truth().fingers_on_knob == 2
+                verdicts.append(pull_judge(client, "latch_lock_1", 0, goal))
+    (closed, reason), (opened, why) = verdicts
+    assert reason == "" and closed["pull"]["followed_m"] >= 0.01, closed
+    assert why == "the knob did not follow the pull", opened

@@ -184,11 +184,12 @@ def collect(
     appearance_every: int = IMAGES_PER_LOOK,
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    randomization: dict[str, Any] | None = None,
 ) -> CollectSummary:
     """Take ``images`` labelled views of the demonstrated grasp into the dataset folder
     ``out``, in sweeps of ``appearance_every`` images; ``change_appearance(seed)`` (sim only)
-    is called before each sweep. The caller holds the command lease and has the hand clear
-    of the mechanism."""
+    is called before each sweep, and ``randomization`` says in the manifest what it draws.
+    The caller holds the command lease and has the hand clear of the mechanism."""
     cone = cone or ConeSpec()
     rng = np.random.default_rng(seed)
     axis = cone_axis(cone, demo.base_T_tcp_grasp, demo.base_T_camera_at_start)
@@ -220,7 +221,10 @@ def collect(
             "tcp_T_camera": _rows(demo.tcp_T_camera),
         },
         "cone": cone.model_dump(mode="json") | {"axis_base": axis.tolist(), "seed": seed},
-        "randomization": {"appearance_every": appearance_every if change_appearance else 0},
+        "randomization": {
+            "appearance_every": appearance_every if change_appearance else 0,
+            **(randomization or {}),
+        },
     }
     with DatasetWriter(out, manifest, overwrite=overwrite) as writer:
         sweep = _Sweep(client, feed, demo, writer, summary, progress, images, reach)

@@ -27,6 +27,8 @@ def _args(**given: object) -> argparse.Namespace:
         "distractors": 2,
         "parts": [],
         "appearance_every": 3,
+        "roll_deg": 90.0,
+        "half_angle_deg": 25.0,
         "from_demo": False,
         "overwrite": False,
         "connect": None,
@@ -81,6 +83,9 @@ def test_collected_views_are_labelled_from_proprioception_with_the_look_randomiz
     positions = np.array([s.base_T_camera[:3, 3] for s in dataset.samples])
     assert np.min(np.linalg.norm(np.diff(positions, axis=0), axis=1)) > 1e-4
     assert (out / "grid.png").stat().st_size > 0 and (out / "cone.png").stat().st_size > 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["randomization"]["appearance_every"] == 3  # what the looks drew, too
+    assert set(manifest["randomization"]) >= {"parts", "distractors"}
 
 
 def test_the_demonstration_s_own_images_make_the_baseline_s_training_set(

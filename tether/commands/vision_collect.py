@@ -72,6 +72,21 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
     collect_cmd.add_argument(
         "--from-demo", action="store_true", help="label the demonstration's own images instead"
     )
+    cone = ConeSpec()
+    collect_cmd.add_argument(
+        "--roll-deg",
+        type=float,
+        default=cone.roll_deg,
+        help=f"± roll of the views about the optical axis, so the yaw varies (default "
+        f"{cone.roll_deg:g}: every yaw, the gripper's being π-periodic); less for a mechanism "
+        "that is never turned, whose far rolls the wrist may not reach",
+    )
+    collect_cmd.add_argument(
+        "--half-angle-deg",
+        type=float,
+        default=cone.half_angle_deg,
+        help=f"the cone's half angle about the grasp's approach (default {cone.half_angle_deg:g})",
+    )
     collect_cmd.add_argument("--overwrite", action="store_true")
     collect_cmd.add_argument("--connect", metavar="ENDPOINT", help="the daemon's zenoh endpoint")
     collect_cmd.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -141,12 +156,16 @@ def _collect(
                 demo,
                 args.out,
                 args.images,
-                ConeSpec(),
+                ConeSpec(roll_deg=args.roll_deg, half_angle_deg=args.half_angle_deg),
                 args.seed,
                 change,
                 args.appearance_every,
                 args.overwrite,
                 tick,
+                # parts [] is the sim's default: every part but the knob
+                {"parts": list(args.parts), "distractors": args.distractors}
+                if change is not None
+                else None,
             )
         finally:
             bar.close()
