@@ -10,10 +10,12 @@ at the apex, turned about its optical axis by a roll uniform in ±``roll_deg`` a
 ``aim_jitter_deg`` > 0, tipped off the apex by up to that angle.
 
 Orientation at zero roll: at the axis itself the image's up (-y optical) is ``up_base``
-(the base's +z: the image is upright, as a person holds a camera), or the base's +x when the
-axis is within 10° of ``up_base``. Off the axis, that frame is turned by the smallest rotation
-that takes the axis's line of sight to the sample's, so the zero-roll frame changes smoothly
-over the cone (no flip where a fixed up vector would pass the line of sight).
+(default the base's +z: the image upright, as a person holds a camera; ``tether vision
+collect`` takes the demonstrated view's up instead, as the wrist had it at the grasp), or
+the base's +x when the axis is within 10° of ``up_base``. Off the axis, that frame is turned
+by the smallest rotation that takes the axis's line of sight to the sample's, so the
+zero-roll frame changes smoothly over the cone (no flip where a fixed up vector would pass
+the line of sight).
 
 Defaults, for the wrist D435i at 320 x 240 (640 x 480 intrinsics scaled: f = 307.5 px, fovy
 42.6°, so half-fields of 21.3° vertically and 27.5° horizontally) looking at a knob:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from drivers.camera import D435I_640X480
 from drivers.schema import validate
 from drivers.spatial import so3_exp
 from drivers.spec_error import SpecError
+from tether.commands.vision_collect import demo_cone
 from vision.cone import ConeSpec, cone_axis, order_for_travel, sample_camera_poses
 from vision.figures import cone_figure
 from vision.labels import grasp_yaw_rad, project_box, yaw_difference_rad
@@ -135,3 +137,28 @@ def test_travel_order_is_a_permutation_shorter_than_the_sampled_order(tmp_path: 
     assert order_for_travel(poses[:0]).shape == (0,)
     out = cone_figure(poses, TARGET, tmp_path / "cone.png")
     assert out.stat().st_size > 10_000
+
+
+def test_the_collection_s_zero_roll_is_the_demonstrated_view_s() -> None:
+    # A drawer's upright handle: the closing axis nearly vertical, so the wrist camera's image
+    # (its x along the closing axis) is a quarter turn from upright. Views at zero roll must
+    # keep that, not turn upright.
+    grasp = np.eye(4)
+    grasp[:3, :3] = so3_exp(np.array([0.0, math.radians(130.0), 0.0])) @ so3_exp(
+        np.array([0.0, 0.0, math.radians(90.0)])
+    )
+    grasp[:3, 3] = TARGET
+    tcp_T_camera = np.eye(4)
+    tcp_T_camera[:3, :3] = so3_exp(np.array([0.0, 0.0, math.radians(90.0)]))
+    tcp_T_camera[:3, 3] = [0.05, 0.0, -0.1]
+    demo = SimpleNamespace(base_T_tcp_grasp=grasp, tcp_T_camera=tcp_T_camera)
+    cone = demo_cone(demo, 0.0, 0.0).model_copy(update={"aim_jitter_deg": 0.0})  # type: ignore[arg-type]
+    upright = ConeSpec(roll_deg=0.0, half_angle_deg=0.0, aim_jitter_deg=0.0)
+    axis = cone_axis(cone, grasp)
+    (view,) = sample_camera_poses(TARGET, axis, cone, 1, np.random.default_rng(0))
+    demonstrated_up = -(grasp @ tcp_T_camera)[:3, 1]
+    seen_up = -view[:3, 1]
+    across = demonstrated_up - (demonstrated_up @ view[:3, 2]) * view[:3, 2]
+    assert seen_up @ across / np.linalg.norm(across) > math.cos(math.radians(5.0))
+    (turned,) = sample_camera_poses(TARGET, axis, upright, 1, np.random.default_rng(0))
+    assert abs(-turned[:3, 1] @ across) / np.linalg.norm(across) < 0.1  # a quarter turn off

@@ -77,9 +77,10 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
         "--roll-deg",
         type=float,
         default=cone.roll_deg,
-        help=f"± roll of the views about the optical axis, so the yaw varies (default "
-        f"{cone.roll_deg:g}: every yaw, the gripper's being π-periodic); less for a mechanism "
-        "that is never turned, whose far rolls the wrist may not reach",
+        help=f"± roll of the views about the optical axis from the demonstrated view's, so "
+        f"the yaw varies (default {cone.roll_deg:g}: every yaw, the gripper's being "
+        "π-periodic); less for a mechanism that is never turned, whose far rolls the wrist "
+        "may not reach",
     )
     collect_cmd.add_argument(
         "--half-angle-deg",
@@ -156,7 +157,7 @@ def _collect(
                 demo,
                 args.out,
                 args.images,
-                ConeSpec(roll_deg=args.roll_deg, half_angle_deg=args.half_angle_deg),
+                demo_cone(demo, args.roll_deg, args.half_angle_deg),
                 args.seed,
                 change,
                 args.appearance_every,
@@ -170,6 +171,21 @@ def _collect(
         finally:
             bar.close()
     return summary.to_json() | {"out": str(args.out)}
+
+
+def demo_cone(demo: GraspDemonstration, roll_deg: float, half_angle_deg: float) -> ConeSpec:
+    """The cone, its zero roll the demonstrated view's: the image's up as the wrist camera
+    had it at the demonstrated grasp. A person does not hold the wrist upright (a drawer's
+    upright handle is grasped with the closing axis nearly vertical, the image then turned
+    a quarter turn from upright), and a roll range narrower than ±90° must be about the
+    view the robot will see."""
+    camera = demo.base_T_tcp_grasp @ demo.tcp_T_camera
+    up = -camera[:3, 1]  # the optical frame's y points down the image
+    return ConeSpec(
+        roll_deg=roll_deg,
+        half_angle_deg=half_angle_deg,
+        up_base=(float(up[0]), float(up[1]), float(up[2])),
+    )
 
 
 def _clear_the_mechanism(client: TetherClient, demo: GraspDemonstration) -> None:
