@@ -35,11 +35,17 @@ FloatArray = NDArray[np.float64]
 CENTRE_WINDOW_PX = 7
 #: The least share of that window that must hold depth; less is a hole.
 MIN_DEPTH_FRACTION = 0.25
+#: The percentile of the window's depths taken as the nearest surface's: low, yet above
+#: the D435's outliers (``sim/render.py``'s noise, a real camera's flying pixels).
+NEAR_PERCENTILE = 10.0
 
 
 def centre_depth_m(depth_m: Any, box: Box, window_px: int = CENTRE_WINDOW_PX) -> float | None:
-    """The median depth [m] in a ``window_px`` square about the box's centre, or None where
-    less than ``MIN_DEPTH_FRACTION`` of it holds depth (NaN, 0 and negatives are none)."""
+    """The depth [m] of the nearest surface in a ``window_px`` square about the box's centre
+    (its ``NEAR_PERCENTILE``-th percentile), or None where less than ``MIN_DEPTH_FRACTION``
+    of it holds depth (NaN, 0 and negatives are none). The nearest, not the median: the
+    grasped part stands out toward the camera, and where the centre sits on its edge (a
+    drawer handle's end) the median flips between it and the front 16 cm behind."""
     depth = np.asarray(depth_m, dtype=np.float64)
     cu, cv = box.center
     half = window_px // 2
@@ -48,7 +54,7 @@ def centre_depth_m(depth_m: Any, box: Box, window_px: int = CENTRE_WINDOW_PX) ->
     valid = patch[np.isfinite(patch) & (patch > 0)]
     if patch.size == 0 or valid.size < MIN_DEPTH_FRACTION * window_px * window_px:
         return None
-    return float(np.median(valid))
+    return float(np.percentile(valid, NEAR_PERCENTILE))
 
 
 def back_project(uv_px: Any, depth_m: float, camera_matrix: Any) -> FloatArray:

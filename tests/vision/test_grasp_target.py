@@ -17,6 +17,7 @@ from vision.grasp_target import (
     grasp_rotation,
     grasp_turn,
 )
+from vision.labels import Box
 
 
 def test_a_grasp_is_recovered_from_a_new_view_within_millimetres() -> None:
@@ -84,3 +85,14 @@ def test_the_turn_between_two_grasps_is_the_mechanisms_modulo_half_a_turn(
         angle = math.degrees(math.acos(np.clip((np.trace(turn) - 1) / 2, -1, 1)))
         assert angle == pytest.approx(abs(turn_deg), abs=1e-6)
         assert np.allclose(turn @ DOWN, DOWN)  # about the approach
+
+
+def test_the_depth_at_a_box_s_centre_is_the_nearest_surface_there() -> None:
+    # A drawer handle's end under the box's centre: the handle 20 cm away on the left half
+    # of the window, the drawer's front 16 cm behind it on the right.
+    depth = np.full((240, 320), 0.36)
+    depth[:, :160] = 0.20
+    box = Box(150.0, 110.0, 172.0, 130.0)  # centre (161, 120): the window straddles the edge
+    assert centre_depth_m(depth, box) == pytest.approx(0.20)
+    depth[:, :160] = 0.0  # the handle's pixels a hole: only the front is left
+    assert centre_depth_m(depth, box) == pytest.approx(0.36)

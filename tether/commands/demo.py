@@ -42,8 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="the main job: demonstrate a grasp and an opening, augment both, then grasp and "
         "open latch locks 1-3",
     )
-    parser.add_argument("--images", type=int, default=400, help="augmented images (2500)")
-    parser.add_argument("--epochs", type=int, default=8, help="detector training epochs (10)")
+    parser.add_argument("--images", type=int, default=1000, help="augmented images (2500)")
+    parser.add_argument("--epochs", type=int, default=10, help="detector training epochs")
     parser.add_argument("--trials", type=int, default=2, help="full-task trials per lock (10)")
     parser.add_argument("--seed", type=int, default=0, help="seeds the demonstrations and trials")
     parser.add_argument("--out-dir", type=Path, default=Path("out/demo"), help="everything made")

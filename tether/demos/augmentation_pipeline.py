@@ -11,8 +11,9 @@ commands a user types, each printed before it runs.
    latch locks 1-3, moved during the approach, among distractors; the table beside the
    paper's Table III.
 
-The defaults (400 images, 8 epochs, 2 trials per lock) keep it near 10 minutes on a 2-core
-machine; the paper's sizes are ``--images 2500 --epochs 10 --trials 10``.
+The defaults (1000 images, 10 epochs, 2 trials per lock) keep it near 10 minutes on a
+2-core machine; the paper's sizes are ``--images 2500 --trials 10``. With 400 images and 8
+epochs (4.3 min) the detector missed the knob in 5 of 6 trials.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ GRASP_TRIES = 5
 class PipelineConfig:
     out_dir: Path
     seed: int = 0
-    images: int = 400
-    epochs: int = 8
+    images: int = 1000
+    epochs: int = 10
     trials: int = 2
     scene: str = "latch_lock_1"
 
