@@ -59,6 +59,7 @@ def draw_look(options: AppearanceOptions, zone: KeepOut) -> Look:
         camera=_camera(rng("camera")) if "camera" in parts else None,
         distractors=draw_distractors(rng("distractors"), options.distractors, zone),
         knob=knob,
+        handle_rgb=_handle(rng("handle")) if "handle" in parts else None,
     )
 
 
@@ -70,6 +71,18 @@ def look_for(scene: Scene, options: AppearanceOptions) -> Look | None:
     if "knob" in options.parts:
         require_knob(scene.own or scene)
     return draw_look(options, keep_out(scene))
+
+
+#: The grasped part's colour drawn for the ``handle`` part: a grey from near black to near
+#: white (drawer 2's handle is 0.15, drawer 1's 0.7), tinted a little.
+HANDLE_GREY_RANGE = (0.08, 0.9)
+HANDLE_TINT = 0.08
+
+
+def _handle(rng: np.random.Generator) -> Rgb:
+    grey = rng.uniform(*HANDLE_GREY_RANGE)
+    r, g, b = np.clip(grey + rng.uniform(-HANDLE_TINT, HANDLE_TINT, 3), 0.0, 1.0)
+    return (float(r), float(g), float(b))
 
 
 def _knob(rng: np.random.Generator) -> KnobShape:

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from sim.appearance.knob import with_knob
-from sim.appearance.look import Background, Distractor, Lighting, Look, MechanismLook
+from sim.appearance.look import Background, Distractor, Lighting, Look, MechanismLook, Rgb
 from sim.appearance.textures import add_material
 from sim.rig.names import RigNames
 from sim.rig.transforms import quat_wxyz_from_axis_angle
@@ -49,6 +49,8 @@ def dress(scene: Scene, look: Look | None) -> Scene:
         _dress_background(spec, look.background)
     if look.lighting is not None:
         _dress_lighting(spec, look.lighting)
+    if look.handle_rgb is not None and shaped.mechanism is not None:
+        _dress_handle(spec, shaped, look.handle_rgb)  # first: then the knob's gain skips it
     if look.mechanism is not None and shaped.mechanism is not None:
         _dress_mechanism(spec, shaped, look.mechanism)
     _add_distractors(spec, look.distractors)
@@ -132,6 +134,18 @@ def _dress_mechanism(spec: mujoco.MjSpec, scene: Scene, look: MechanismLook) -> 
                 geom.rgba = [*look.moving_rgb, rgba[3]]
             elif np.allclose(rgba, own.knob_rgba, atol=1e-6):
                 geom.rgba = [*np.clip(rgba[:3] * look.knob_gain, 0.0, 1.0), rgba[3]]
+
+
+def _dress_handle(spec: mujoco.MjSpec, scene: Scene, rgb: Rgb) -> None:
+    """Give the grasped part (every geom in the knob's own colour) the colour ``rgb``."""
+    mechanism, params = scene.mechanism, scene.mechanism_spec
+    assert mechanism is not None and params is not None
+    own = params.params.appearance.knob_rgba
+    for body in spec.bodies:
+        if body.name.startswith(mechanism.prefix):
+            for geom in body.geoms:
+                if np.allclose(geom.rgba, own, atol=1e-6):
+                    geom.rgba = [*rgb, own[3]]
 
 
 def _add_distractors(spec: mujoco.MjSpec, distractors: tuple[Distractor, ...]) -> None:

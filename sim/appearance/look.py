@@ -4,7 +4,10 @@ A ``Look`` is a plain value: everything the scene's build needs to wear it (surf
 lights, distractor objects, the camera's noise), drawn from a seed by ``sim.appearance.draw``.
 None of it touches the mechanism's physics (distractors are bodies of their own), except the
 ``knob`` part, asked for by name only: the mechanism rebuilt with another knob, moved on the
-table so that its grasp stays where it was (``sim.appearance.knob``).
+table so that its grasp stays where it was (``sim.appearance.knob``). The ``handle`` part,
+by name only too, draws the grasped part's own colour (a knob's, a handle's) where the
+instances a detector must carry over to differ in it (drawer 1's light handle, drawer 2's
+dark one); otherwise that colour is the feature they share, and only its brightness varies.
 """
 
 from __future__ import annotations
@@ -18,9 +21,10 @@ from drivers.schema import Flag, Model, WholeNumber
 from sim.appearance.textures import Finish
 from sim.render import COLOR_NOISE_STD
 
-Part = Literal["table", "mechanism", "background", "lighting", "camera", "knob"]
+Part = Literal["table", "mechanism", "background", "lighting", "camera", "knob", "handle"]
 PARTS: tuple[Part, ...] = get_args(Part)
-#: What a look randomizes unless told otherwise: how things look, not the knob's shape.
+#: What a look randomizes unless told otherwise: how things look, not the knob's shape nor
+#: the grasped part's colour.
 LOOK_PARTS: tuple[Part, ...] = ("table", "mechanism", "background", "lighting", "camera")
 #: At most this many distractor objects on the table.
 MAX_DISTRACTORS = 8
@@ -150,6 +154,8 @@ class Look:
     camera: CameraNoise | None = None
     distractors: tuple[Distractor, ...] = ()
     knob: KnobShape | None = None
+    #: The grasped part's colour (the ``handle`` part).
+    handle_rgb: Rgb | None = None
 
     @property
     def parts(self) -> tuple[Part, ...]:
@@ -160,6 +166,7 @@ class Look:
             "lighting": self.lighting,
             "camera": self.camera,
             "knob": self.knob,
+            "handle": self.handle_rgb,
         }
         return tuple(p for p in PARTS if present[p] is not None)
 
@@ -194,6 +201,8 @@ class Look:
         if self.knob is not None:
             k = self.knob
             out["knob"] = f"lever {1e3 * k.radius_m:.0f} mm, {1e3 * k.diameter_m:.0f} mm thick"
+        if self.handle_rgb is not None:
+            out["handle"] = _rgb(self.handle_rgb)
         if self.distractors:
             out["distractors"] = ", ".join(
                 f"{d.shape} at ({d.xy_m[0]:.2f}, {d.xy_m[1]:.2f}) m" for d in self.distractors

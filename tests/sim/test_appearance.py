@@ -17,7 +17,7 @@ from drivers.spec_error import SpecError
 from sim.appearance.distractors import CLEARANCE_M
 from sim.appearance.draw import look_for
 from sim.appearance.dress import DISTRACTOR_PREFIX, dress
-from sim.appearance.look import AppearanceOptions, Look
+from sim.appearance.look import AppearanceOptions, Look, Part
 from sim.backends.arm import SimArm
 from sim.backends.camera import SimCamera
 from sim.oracle import Oracle
@@ -32,6 +32,12 @@ _worlds = itertools.count()
 
 def _look(scene: Scene, seed: int, distractors: int = 0) -> Look:
     look = look_for(scene, AppearanceOptions(seed=seed, distractors=distractors))
+    assert look is not None
+    return look
+
+
+def _look_of(scene: Scene, seed: int, parts: tuple[Part, ...]) -> Look:
+    look = look_for(scene, AppearanceOptions(seed=seed, parts=parts))
     assert look is not None
     return look
 
@@ -297,3 +303,22 @@ def test_a_bad_request_is_refused_naming_the_field() -> None:
     with pytest.raises(RequestError) as own:
         _appearance_options(spb.AppearanceRequest(randomize=False, distractors=2), 1)
     assert own.value.field == "distractors"
+
+
+def test_the_handle_part_draws_the_grasped_part_s_colour_and_nothing_else() -> None:
+    scene = load_scene("drawer_handle_1")
+    assert scene.mechanism_spec is not None
+    own = np.array(scene.mechanism_spec.params.appearance.knob_rgba)
+    model = scene.spec.compile()
+    handle = [g for g in range(model.ngeom) if np.allclose(model.geom_rgba[g], own)]
+    assert handle  # the handle's geoms, in the drawer's own handle colour
+    look = look_for(scene, AppearanceOptions(seed=5, parts=("handle",)))
+    assert look is not None and look.parts == ("handle",) and look.handle_rgb is not None
+    dressed = dress(scene, look).spec.compile()
+    for g in handle:
+        assert np.allclose(dressed.geom_rgba[g][:3], look.handle_rgb)
+    others = [g for g in range(model.ngeom) if g not in handle]
+    assert np.array_equal(dressed.geom_rgba[others], model.geom_rgba[others])
+    drawn = [_look_of(scene, s, ("handle",)).handle_rgb for s in range(20)]
+    greys = [float(np.mean(rgb)) for rgb in drawn if rgb is not None]
+    assert min(greys) < 0.3 and max(greys) > 0.6  # dark handles and light ones

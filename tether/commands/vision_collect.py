@@ -60,8 +60,10 @@ def add_collect_command(commands: argparse._SubParsersAction) -> None:
         default=[],
         metavar="PART",
         help="with --randomize, only these (table, mechanism, background, lighting, camera, "
-        "knob; default all but knob): leave mechanism out to keep its own look; knob draws a "
-        "latch lock's lever and thickness, the lock moved so the demonstrated grasp holds",
+        "knob, handle; default all but knob and handle): leave mechanism out to keep its own "
+        "look; handle draws the grasped part's colour, for instances that differ in it; knob "
+        "draws a latch lock's lever and thickness, the lock moved so the demonstrated grasp "
+        "holds",
     )
     collect_cmd.add_argument(
         "--appearance-every",
@@ -163,7 +165,7 @@ def _collect(
                 args.appearance_every,
                 args.overwrite,
                 tick,
-                # parts [] is the sim's default: every part but the knob
+                # parts [] is the sim's default: every part but the knob and the handle
                 {"parts": list(args.parts), "distractors": args.distractors}
                 if change is not None
                 else None,
