@@ -25,7 +25,6 @@ detector's yaw is the turn about that approach alone (the paper's premise, Sec. 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from experiments.aug import augmented_policy, expert_demo
 from experiments.aug_grasp import (
     LOCKS,
     MOVE_TURN_DEG,
+    AfterGrasp,
     GraspTrials,
     detector_laws,
     grasp_demo,
@@ -52,6 +52,8 @@ from vision.grasp_target import grasp_turn
 
 #: How long the opening may take [s] (real-time pace).
 OPENING_TIMEOUT_S = 90.0
+#: A failed opening's reason when fewer than two pads were left on the knob.
+SLIPPED = "the knob slipped out of the fingers"
 
 
 @dataclass(frozen=True)
@@ -75,12 +77,10 @@ FULL_TASKS = (
 )
 
 
-def opening_judge(
-    policy: Policy, demonstrated_grasp: np.ndarray
-) -> Callable[[TetherClient, str, int, np.ndarray], tuple[dict[str, Any], str]]:
+def opening_judge(policy: Policy, demonstrated_grasp: np.ndarray) -> AfterGrasp:
     """The after-grasp step of a full-task trial (see the module): open with ``policy``,
-    turned from ``demonstrated_grasp`` (4, 4: the opening demonstration's first pose) to
-    the servo's grasp."""
+    turned from ``demonstrated_grasp`` (3, 3: the hand's rotation at the opening
+    demonstration's start, the grasp) to the servo's grasp."""
 
     def open_it(
         client: TetherClient, scene: str, seed: int, goal: np.ndarray
@@ -113,7 +113,7 @@ def opening_judge(
         if truth.is_open and status == "done":
             return record, ""
         if not truth.is_open and truth.fingers_on_knob < 2:
-            return record, "the knob slipped out of the fingers"
+            return record, SLIPPED
         if status != "done":
             return record, f"opening {status}: {message}"
         return record, "not opened"
@@ -134,9 +134,7 @@ def run_full_task(
     config.out_dir.mkdir(parents=True, exist_ok=True)
     opening = expert_demo(config.out_dir, task.scene, config.seed)
     policy_path, report = augmented_policy(opening, config.out_dir, config.seed, task.name)
-    first = load_demonstration(opening.path)
-    demonstrated = np.eye(4)
-    demonstrated[:3, :3], demonstrated[:3, 3] = first.rotations[0], first.positions[0]
+    demonstrated = load_demonstration(opening.path).rotations[0]
     trials = GraspTrials(
         task.name,
         task.instances,
@@ -148,7 +146,7 @@ def run_full_task(
         task.turn_deg,
     )
     result = run_grasp_trials(trials, config, frames_dir)
-    slipped = sum(t["reason"] == "the knob slipped out of the fingers" for t in result.trials)
+    slipped = sum(t["reason"] == SLIPPED for t in result.trials)
     result.extra["augmentation"] = {task.scene: report}
     result.extra["slipped"] = slipped
     result.notes.append(

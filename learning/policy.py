@@ -21,6 +21,7 @@ from controller.ece.execution import EceGains
 from controller.ece.pfo import PfoConfig
 from controller.ece.spec import EceList, EceSpecError
 from drivers.schema import Model, validate
+from drivers.spatial import so3_log
 from learning.ece import Ece
 
 FORMAT = "tether.policy"
@@ -67,7 +68,7 @@ class Policy:
         same policy for the mechanism turned so, its directions being the base frame's.
         The source says by how much (``turned_deg``)."""
         r = np.asarray(rotation, dtype=np.float64)
-        angle = float(np.degrees(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0))))
+        angle = float(np.degrees(np.linalg.norm(so3_log(r))))
         eces = [replace(e, motion=r @ e.motion, force=r @ e.force) for e in self.eces]
         return replace(self, eces=eces, source={**self.source, "turned_deg": round(angle, 2)})
 

@@ -52,9 +52,10 @@ class SimulationControl(ABC):
         the hand touching it."""
 
     @abstractmethod
-    def scene_snapshot(self, width: int, height: int) -> NDArray[np.uint8]:
+    def scene_snapshot(self, width: int, height: int) -> tuple[float, NDArray[np.uint8]]:
         """The scene camera's colour image now (H, W, 3), for a trial's figures
-        (``sim.snapshot``). Raises ValueError naming a bad size."""
+        (``sim.snapshot``), and the sim time [s] it shows. Raises ValueError naming a bad
+        size."""
 
     @abstractmethod
     def ground_truth(self) -> dict[str, object]:

@@ -27,7 +27,8 @@ RENDER_TIMEOUT_S = 10.0
 
 
 class SceneSnapshots:
-    """``take(width, height)``: the scene camera's colour image now (H, W, 3) uint8."""
+    """``take(width, height)``: the scene camera's colour image now (H, W, 3) uint8, with
+    the sim time [s] it shows."""
 
     def __init__(self, world: SimWorld) -> None:
         self._world = world
@@ -35,7 +36,7 @@ class SceneSnapshots:
         self._worker: RenderWorker | None = None
         self._model: mujoco.MjModel | None = None
 
-    def take(self, width: int = 320, height: int = 240) -> NDArray[np.uint8]:
+    def take(self, width: int = 320, height: int = 240) -> tuple[float, NDArray[np.uint8]]:
         """Raises ValueError naming a bad size; OSError if the renderer fails."""
         if width * 3 != height * 4 or not MIN_WIDTH_PX <= width <= MAX_WIDTH_PX:
             raise ValueError(f"{width}×{height} is not a 4:3 size from 32×24 to 640×480")
@@ -56,7 +57,7 @@ class SceneSnapshots:
                     self.close()
                     raise OSError(f"the scene camera rendered nothing in {RENDER_TIMEOUT_S} s")
                 time.sleep(0.002)
-            return done[1]
+            return now, done[1]
 
     def _worker_for(self, model: mujoco.MjModel, width: int, height: int) -> RenderWorker:
         worker = self._worker

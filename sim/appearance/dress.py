@@ -49,10 +49,9 @@ def dress(scene: Scene, look: Look | None) -> Scene:
         _dress_background(spec, look.background)
     if look.lighting is not None:
         _dress_lighting(spec, look.lighting)
-    if look.handle_rgb is not None and shaped.mechanism is not None:
-        _dress_handle(spec, shaped, look.handle_rgb)  # first: then the knob's gain skips it
-    if look.mechanism is not None and shaped.mechanism is not None:
-        _dress_mechanism(spec, shaped, look.mechanism)
+    recolour = look.mechanism is not None or look.handle_rgb is not None
+    if recolour and shaped.mechanism is not None:
+        _dress_mechanism(spec, shaped, look.mechanism, look.handle_rgb)
     _add_distractors(spec, look.distractors)
     return dataclasses.replace(shaped, spec=spec, look=look, own=own)
 
@@ -115,37 +114,33 @@ def _dress_lighting(spec: mujoco.MjSpec, lighting: Lighting) -> None:
     head.diffuse = list(lighting.headlight_diffuse)
 
 
-def _dress_mechanism(spec: mujoco.MjSpec, scene: Scene, look: MechanismLook) -> None:
+def _dress_mechanism(
+    spec: mujoco.MjSpec, scene: Scene, look: MechanismLook | None, handle_rgb: Rgb | None
+) -> None:
     """Recolour the mechanism's parts by the role its own appearance gives their colour:
-    fixed parts (body), moving parts, knobs and handles; others (a pin) keep theirs."""
+    fixed parts (body) and moving parts by ``look``; knobs and handles ``handle_rgb`` if
+    drawn, else brightened or darkened by ``look``; others (a pin) keep theirs."""
     mechanism, params = scene.mechanism, scene.mechanism_spec
     assert mechanism is not None and params is not None
     own = params.params.appearance
-    body_material = add_material(spec, "look/mechanism_body", look.body_finish)
+    body_material = (
+        None if look is None else add_material(spec, "look/mechanism_body", look.body_finish)
+    )
     for body in spec.bodies:
         if not body.name.startswith(mechanism.prefix):
             continue
         for geom in body.geoms:
             rgba = np.asarray(geom.rgba, dtype=np.float64)
-            if np.allclose(rgba, own.body_rgba, atol=1e-6):
+            if look is not None and np.allclose(rgba, own.body_rgba, atol=1e-6):
                 geom.rgba = [*look.body_rgb, rgba[3]]
                 geom.material = body_material
-            elif np.allclose(rgba, own.moving_rgba, atol=1e-6):
+            elif look is not None and np.allclose(rgba, own.moving_rgba, atol=1e-6):
                 geom.rgba = [*look.moving_rgb, rgba[3]]
             elif np.allclose(rgba, own.knob_rgba, atol=1e-6):
-                geom.rgba = [*np.clip(rgba[:3] * look.knob_gain, 0.0, 1.0), rgba[3]]
-
-
-def _dress_handle(spec: mujoco.MjSpec, scene: Scene, rgb: Rgb) -> None:
-    """Give the grasped part (every geom in the knob's own colour) the colour ``rgb``."""
-    mechanism, params = scene.mechanism, scene.mechanism_spec
-    assert mechanism is not None and params is not None
-    own = params.params.appearance.knob_rgba
-    for body in spec.bodies:
-        if body.name.startswith(mechanism.prefix):
-            for geom in body.geoms:
-                if np.allclose(geom.rgba, own, atol=1e-6):
-                    geom.rgba = [*rgb, own[3]]
+                if handle_rgb is not None:
+                    geom.rgba = [*handle_rgb, rgba[3]]
+                elif look is not None:
+                    geom.rgba = [*np.clip(rgba[:3] * look.knob_gain, 0.0, 1.0), rgba[3]]
 
 
 def _add_distractors(spec: mujoco.MjSpec, distractors: tuple[Distractor, ...]) -> None:

@@ -275,7 +275,7 @@ class SimArm(Arm, SimulationControl):
             grasp = move_mechanism(world.model, world.data, mechanism, dx_m, dy_m, dyaw_rad)
         return [float(v) for v in grasp]
 
-    def scene_snapshot(self, width: int, height: int) -> NDArray[np.uint8]:
+    def scene_snapshot(self, width: int, height: int) -> tuple[float, NDArray[np.uint8]]:
         if self._snapshots is None:
             self._snapshots = SceneSnapshots(self.world)
         return self._snapshots.take(width, height)

@@ -284,10 +284,8 @@ class _SimServices:
         """The scene camera's picture (``SimulationControl.scene_snapshot``), rendered in a
         process of its own while the loop runs on."""
         width, height = (request.width, request.height) if request.width else (320, 240)
-        truth: dict[str, Any] = self.plugin.sim.ground_truth()
-        time_s = float(truth["time_s"])
         try:
-            image = self.plugin.sim.scene_snapshot(width, height)
+            time_s, image = self.plugin.sim.scene_snapshot(width, height)
         except ValueError as exc:
             raise RequestError("width", str(exc)) from None
         return spb.SnapshotReply(width=width, height=height, rgb8=image.tobytes(), time_s=time_s)

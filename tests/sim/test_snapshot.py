@@ -19,12 +19,12 @@ def arm() -> Iterator[SimArm]:
 
 def test_a_snapshot_shows_the_scene_and_follows_the_lock(arm: SimArm) -> None:
     arm.reset_simulation(seed=0, start="free")  # the hand off the lock, so it may be moved
-    before = arm.scene_snapshot(160, 120)
+    _, before = arm.scene_snapshot(160, 120)
     assert before.shape == (120, 160, 3) and before.dtype == np.uint8
     assert before.std() > 10  # a scene, not a blank
-    assert np.array_equal(before, arm.scene_snapshot(160, 120))  # noiseless: same state
+    assert np.array_equal(before, arm.scene_snapshot(160, 120)[1])  # noiseless: same state
     arm.move_mechanism(0.08, -0.08, 0.6)  # a person pushes the lock aside
-    after = arm.scene_snapshot(160, 120)
+    _, after = arm.scene_snapshot(160, 120)
     assert np.abs(after.astype(int) - before.astype(int)).mean() > 1.0
 
 
