@@ -146,11 +146,12 @@ def _cap_directions(
     cos_t = rng.uniform(math.cos(half_angle_rad), 1.0, n)
     sin_t = np.sqrt(np.clip(1.0 - cos_t**2, 0.0, None))
     phi = rng.uniform(0.0, 2 * math.pi, n)
-    return (
+    directions: NDArray[np.float64] = (
         cos_t[:, None] * axis
         + (sin_t * np.cos(phi))[:, None] * e1
         + (sin_t * np.sin(phi))[:, None] * e2
     )
+    return directions
 
 
 def sample_camera_poses(

@@ -61,7 +61,8 @@ def back_project(uv_px: Any, depth_m: float, camera_matrix: Any) -> FloatArray:
     """The point (3,) in the optical frame at z = ``depth_m`` seen at ``uv_px`` (continuous
     convention)."""
     x, y = normalized_points(np.asarray(uv_px, dtype=np.float64) - 0.5, camera_matrix)[0]
-    return np.array([x, y, 1.0]) * depth_m
+    point: FloatArray = np.array([x, y, 1.0]) * depth_m
+    return point
 
 
 def grasp_rotation(

@@ -280,15 +280,19 @@ def daemon_tls(lab: Path, name: str, robot: str, backend: str) -> TlsSettings:
     return TlsSettings(found.ca, found.certificate, found.key, rules)
 
 
+def _xyz(values: Any) -> tuple[float, float, float]:
+    """A corner of the workspace box [m] as the box takes it (the section checked its size)."""
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
+
+
 def _safety(section: SafetySection, cli: Overrides) -> SafetyConfig:
     values = {k: v for k, v in section.model_dump().items() if v is not None}
     lower, upper = values.pop("workspace_lower_m", None), values.pop("workspace_upper_m", None)
     defaults = SafetyConfig()
     workspace = defaults.workspace
     if lower is not None or upper is not None:
-        workspace = WorkspaceBox(
-            tuple(lower or workspace.lower_m), tuple(upper or workspace.upper_m)
-        )
+        workspace = WorkspaceBox(_xyz(lower or workspace.lower_m), _xyz(upper or workspace.upper_m))
     if cli.workspace is not None:
         workspace = WorkspaceBox.parse(cli.workspace)
     if cli.max_force_n is not None:

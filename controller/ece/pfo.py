@@ -117,7 +117,7 @@ class MotionDirectionFilter:
 
     def mean(self) -> NDArray[np.float64]:
         """Weighted mean direction (3,), normalised."""
-        m = self.weights @ self.particles
+        m: NDArray[np.float64] = self.weights @ self.particles
         return m / max(float(np.linalg.norm(m)), 1e-12)
 
     def spread_deg(self) -> float:

@@ -56,7 +56,8 @@ class MockForceTorque(ForceTorqueSensor):
         pass
 
     def _raw(self) -> NDArray[np.float64]:
-        return self._wrench + self._noise * self._rng.standard_normal(6)
+        sample: NDArray[np.float64] = self._wrench + self._noise * self._rng.standard_normal(6)
+        return sample
 
     def _read(self, timeout_s: float) -> WrenchSample:
         elapsed = time.perf_counter() - self._t0 if self._clock is None else self._clock()

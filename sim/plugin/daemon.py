@@ -58,7 +58,7 @@ class SimPlugin(DaemonPlugin):
             raise ValueError(
                 f"options: the sim takes {', '.join(DEFAULTS)}; not {', '.join(unknown)}"
             )
-        out = DEFAULTS | dict(options)
+        out: dict[str, Any] = DEFAULTS | dict(options)
         out["scene"] = str(out["scene"])
         if out["pace"] not in {p.value for p in Pace}:
             raise ValueError(f"pace: {out['pace']!r} is not realtime or fast")

@@ -79,7 +79,7 @@ class FakeAtiCanBoard:
             self._thread.join(timeout=2.0)
         self._bus.shutdown()
 
-    def set_wrench(self, wrench: Sequence[float]) -> NDArray[np.int64]:
+    def set_wrench(self, wrench: Sequence[float]) -> NDArray[np.float64]:
         """Report gauges that the calibration maps to ``wrench`` [N, N·m] (to ±1 count);
         returns the wrench those rounded gauges really give."""
         scale = np.array([self.counts[0]] * 3 + [self.counts[1]] * 3, dtype=np.float64)
@@ -88,7 +88,8 @@ class FakeAtiCanBoard:
             raise ValueError("wrench beyond the int16 gauge range")
         with self._lock:
             self.gauges = sg
-        return (self.matrix @ sg) / scale  # type: ignore[no-any-return]
+        wrench_out: NDArray[np.float64] = (self.matrix @ sg) / scale
+        return wrench_out
 
     # -- board ------------------------------------------------------------------------------
     def _send(self, opcode: int, data: bytes, base: int | None = None) -> None:

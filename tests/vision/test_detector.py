@@ -65,7 +65,7 @@ def test_training_losses_are_finite_include_the_yaw_and_backpropagate() -> None:
     assert "loss_yaw" in losses
     assert all(torch.isfinite(v) for v in losses.values())
     assert losses["loss_yaw"] > 0
-    sum(losses.values()).backward()
+    _total(losses).backward()
     yaw_grad = next(model.roi_heads.yaw_head.parameters()).grad
     stem_grad = next(model.backbone.parameters()).grad  # the first conv
     assert yaw_grad is not None and yaw_grad.abs().sum() > 0
@@ -79,7 +79,7 @@ def test_images_without_a_grasp_train_as_negatives_with_no_yaw_loss() -> None:
     losses = model(images, [_negative(), _negative()])
     assert losses["loss_yaw"] == 0
     assert all(torch.isfinite(v) for v in losses.values())
-    sum(losses.values()).backward()  # the zero yaw loss still has a graph
+    _total(losses).backward()  # the zero yaw loss still has a graph
 
 
 def test_training_without_yaws_is_refused() -> None:
@@ -154,7 +154,7 @@ def test_the_mobilenet_backbone_builds_and_trains_a_step() -> None:
     model.train()
     images, targets = _batch()
     losses = model(images, targets)
-    sum(losses.values()).backward()
+    _total(losses).backward()
     assert all(torch.isfinite(v) for v in losses.values())
 
 
@@ -168,7 +168,7 @@ def test_a_few_steps_on_two_images_lower_the_losses() -> None:
     for step in range(25):
         losses = model(images, targets)
         optimizer.zero_grad()
-        sum(losses.values()).backward()
+        _total(losses).backward()
         optimizer.step()
         values = {k: float(v.detach()) for k, v in losses.items()}
         first = values if step == 0 else first
@@ -202,3 +202,8 @@ def test_a_colour_only_detector_takes_three_channels() -> None:
     assert all(torch.isfinite(v) for v in losses.values())
     with pytest.raises(RuntimeError):
         model(images, targets)  # four channels into a three-channel stem
+
+
+def _total(losses: dict[str, torch.Tensor]) -> torch.Tensor:
+    """The losses' sum, a tensor (``sum`` starts from the int 0)."""
+    return torch.stack(list(losses.values())).sum()

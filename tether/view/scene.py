@@ -55,7 +55,10 @@ class Body:
 def _rgba(model: mujoco.MjModel, geom: int) -> NDArray[np.uint8]:
     material = int(model.geom_matid[geom])
     rgba = model.mat_rgba[material] if material >= 0 else model.geom_rgba[geom]
-    return np.clip(np.round(np.asarray(rgba) * 255.0), 0, 255).astype(np.uint8)
+    rgba_255: NDArray[np.uint8] = np.clip(np.round(np.asarray(rgba) * 255.0), 0, 255).astype(
+        np.uint8
+    )
+    return rgba_255
 
 
 def _rotation(quat_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
