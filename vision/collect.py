@@ -106,6 +106,8 @@ class CollectSummary:
     images: int = 0
     labelled: int = 0
     failed_sweeps: int = 0
+    #: Sweeps left out before the arm moved, none of their views within reach.
+    skipped_sweeps: int = 0
     #: Failures counted by kind (``_kind``), and the last one in full.
     failures: dict[str, int] = field(default_factory=dict)
     last_failure: str = ""
@@ -239,8 +241,12 @@ def collect(
                 change_appearance(appearance_seed)
                 summary.appearance_changes += 1
             quota = min(images, summary.images + appearance_every)
-            failed = summary.failed_sweeps
+            failed, skipped = summary.failed_sweeps, summary.skipped_sweeps
             sweep.run(legs, quota, appearance_seed)
+            if summary.skipped_sweeps > skipped:
+                # Planned out before the arm moved: a stretch of the cone out of reach (a
+                # drawer's views from below need joint 6 past its limit), not a stuck arm.
+                continue
             if summary.failed_sweeps == failed:
                 failures_in_a_row = 0
                 continue
@@ -439,7 +445,8 @@ class _Sweep:
         views, joints = self.reach.sweep(now.q, cameras)
         waypoints = [target_tcp_pose(c, hand_eye) for c in views]
         if len(waypoints) < 2:
-            self._failed("no two views of the sweep within reach")
+            self.summary.skipped_sweeps += 1
+            self.summary.count_failure("no two views of the sweep within reach")
             return
         posture = self.reach.posture_rad
         reason = travel(self.client, self.reach, now.q, joints[0])

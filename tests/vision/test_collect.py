@@ -177,6 +177,23 @@ def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
     assert all(s.get("posture_rad") == ready.tolist() for s in robot.started)
 
 
+def test_a_sweep_out_of_reach_is_skipped_without_moving_the_arm() -> None:
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    robot = _Robot(ready)
+    summary = CollectSummary()
+    reach = Reach(ready, _pose((0.0, 0.0, 0.1034), (0.0, 0.0, 0.0)), np.eye(4))
+    demo = SimpleNamespace(tcp_T_camera=np.eye(4))
+    far = flange_pose(ready) @ reach.flange_T_tcp
+    far[:3, 3] += (1.0, 0.0, 0.0)  # beyond the arm's 0.855 m
+    waypoints = [far, far @ _pose((0.0, 0.02, 0.0), (0.0, 0.0, 0.0))]
+    sweep = _Sweep(robot, _SilentFeed(), demo, None, summary, None, 10, reach)  # type: ignore[arg-type]
+    sweep.run(waypoints, quota=10, appearance_seed=0)
+    assert robot.started == [] and robot.aborted == []  # planned out: nothing moved
+    # Not a failed sweep (those, five in a row, say the arm is stuck): a skipped one.
+    assert summary.skipped_sweeps == 1 and summary.failed_sweeps == 0
+    assert summary.last_failure == "no two views of the sweep within reach"
+
+
 def test_a_sweep_keeps_the_views_the_arm_takes_one_after_the_other() -> None:
     ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
     flange_T_tcp = _pose((0.0, 0.0, 0.1034), (0.0, 0.0, -np.pi / 4))
