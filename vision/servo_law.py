@@ -9,6 +9,13 @@ Nothing in the law acts on a frame it cannot trust. A frame without a detection 
 ``min_score``, a box whose centre has no depth, or a silent camera gives a zero twist (hold)
 and the status says why; after ``give_up_s`` of holding the status is ``gave_up``, and the
 caller stops. A hold never moves the goal, so the arm never lunges at a guess.
+
+A camera that sees but finds nothing searches (``Patience``): after ``search_after_s`` of
+holding, the hand backs straight off along the grasp's approach, ``search_back_m`` at most,
+slowly, and holds there. Backing off is the one move that cannot run into what it has lost,
+and it widens the view: a mechanism the person moved toward the hand (a drawer moved along
+the table comes nearer a hand that approaches its front) is seen again from the distances
+the detector learned (``vision.cone``), and one moved aside comes back into the frame.
 """
 
 from __future__ import annotations
@@ -53,12 +60,20 @@ class ServoConfig(Model):
     #: Weight of a new grasp estimate in the goal (1: take each frame's as it is).
     goal_alpha: Fraction = 0.5
     #: Holding longer than this (no detection, no depth, no frame) gives up [s].
-    give_up_s: Positive = 3.0
+    give_up_s: Positive = 5.0
+    #: Holding this long on frames that show nothing usable starts the search [s] ...
+    search_after_s: Annotated[Finite, Field(ge=0.0)] = 0.6
+    #: ... which backs the hand off along the approach by this much at most [m] (0: hold
+    #: still until giving up) ...
+    search_back_m: Annotated[Finite, Field(ge=0.0, le=0.3)] = 0.08
+    #: ... at this speed [m/s].
+    search_speed_m_s: Positive = 0.04
 
 
 class ServoStatus(enum.StrEnum):
     TRACKING = "tracking"
     REACHED = "reached"
+    SEARCHING = "searching"
     NO_DETECTION = "no_detection"
     NO_DEPTH = "no_depth"
     CAMERA_SILENT = "camera_silent"
@@ -76,23 +91,58 @@ class ServoStep:
 
 
 class Patience:
-    """How long a law has been holding: a hold says why until ``give_up_s`` has passed
-    since the first of a run of holds, then ``gave_up``; a frame acted on ends the run."""
+    """How long a law has been holding, and its search (see the module): a hold says why
+    until ``give_up_s`` has passed since the first of a run of holds, then ``gave_up``; a
+    frame acted on ends the run. A hold given the TCP and the approach, on a frame that
+    showed nothing usable, searches once ``search_after_s`` has passed: a twist toward the
+    TCP's position at the search's start moved ``search_back_m`` back along the approach,
+    its orientation kept."""
 
-    def __init__(self, give_up_s: float) -> None:
-        self.give_up_s = give_up_s
+    def __init__(self, config: ServoConfig, give_up_s: float | None = None) -> None:
+        self.config = config
+        self.give_up_s = config.give_up_s if give_up_s is None else give_up_s
         self._since_s: float | None = None
+        self._search_to: FloatArray | None = None
 
-    def hold(self, now_s: float, why: ServoStatus, goal: FloatArray | None) -> ServoStep:
-        """A zero twist, with ``why`` or, out of patience, ``gave_up``; ``goal`` kept."""
+    def hold(
+        self,
+        now_s: float,
+        why: ServoStatus,
+        goal: FloatArray | None,
+        tcp: FloatArray | None = None,
+        approach: FloatArray | None = None,
+    ) -> ServoStep:
+        """A zero twist with ``why``, a search's twist, or, out of patience, ``gave_up``;
+        ``goal`` kept. Without ``tcp`` and ``approach`` (or with a silent camera) it holds."""
         if self._since_s is None:
             self._since_s = now_s
-        if now_s - self._since_s > self.give_up_s:
+        held_s = now_s - self._since_s
+        if held_s > self.give_up_s:
             return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), goal)
-        return ServoStep(why, np.zeros(6), goal)
+        config = self.config
+        searches = (
+            tcp is not None
+            and approach is not None
+            and why is not ServoStatus.CAMERA_SILENT
+            and config.search_back_m > 0.0
+            and held_s >= config.search_after_s
+        )
+        if not searches:
+            return ServoStep(why, np.zeros(6), goal)
+        assert tcp is not None and approach is not None
+        if self._search_to is None:
+            back = np.asarray(approach, dtype=np.float64)
+            self._search_to = tcp[:3, 3] - config.search_back_m * back / np.linalg.norm(back)
+        twist = np.zeros(6)
+        twist[:3] = config.gain_per_s * (self._search_to - tcp[:3, 3])
+        speed = float(np.linalg.norm(twist[:3]))
+        if speed > config.search_speed_m_s:
+            twist[:3] *= config.search_speed_m_s / speed
+        return ServoStep(ServoStatus.SEARCHING, twist, goal)
 
     def acted(self) -> None:
         self._since_s = None
+        self._search_to = None
 
 
 def twist_toward(target: Any, current: Any, config: ServoConfig) -> FloatArray:
@@ -150,7 +200,7 @@ class GraspServo:
         self.approach = np.asarray(approach_base, dtype=np.float64)
         self.config = config or ServoConfig()
         self.goal: FloatArray | None = None
-        self._patience = Patience(self.config.give_up_s)
+        self._patience = Patience(self.config)
         self._settled = 0
 
     def step(
@@ -167,9 +217,11 @@ class GraspServo:
         tcp = np.asarray(base_T_tcp, dtype=np.float64)
         if detections is None:
             return self._patience.hold(now_s, ServoStatus.CAMERA_SILENT, self.goal)
+        # The search backs off along the goal's approach, the demonstrated one before a goal.
+        approach = self.approach if self.goal is None else self.goal[:3, 2]
         best = best_detection(detections, self.config.min_score)
         if best is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal)
+            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal, tcp, approach)
         box = Box(*(float(v) for v in detections.boxes[best]))
         estimate = grasp_pose(
             box,
@@ -182,7 +234,7 @@ class GraspServo:
             closing_hint_base=tcp[:3, 1],
         )
         if estimate is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal)
+            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal, tcp, approach)
         self._patience.acted()
         alpha = self.config.goal_alpha
         self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)

@@ -12,8 +12,8 @@ and RANSAC, OpenCV's usual values) give point features; their depths are read fr
 frame's depth image; the classic IBVS law (``vision.ibvs``) gives the camera's twist, which
 becomes the TCP's in the base frame, capped like our servo's (``vision.servo_law.cap_twist``).
 Converged means a mean feature error below ``converged_px`` for ``settle_frames`` frames in
-a row. Too few matches with depth holds, as our servo does, and ``give_up_s`` of that gives
-up.
+a row. Too few matches with depth holds, and then searches, as our servo does
+(``vision.servo_law.Patience``), and ``give_up_s`` of that gives up.
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ class SiftServoConfig(Model):
     settle_frames: Annotated[int, Field(ge=1, le=100)] = 5
     #: Fewer matches with depth than this are none (IBVS needs 3; 6 for some redundancy).
     min_matches: Annotated[int, Field(ge=3, le=1000)] = 6
-    give_up_s: Positive = 3.0
+    give_up_s: Positive = 5.0
+    #: The speed caps and the search, as our servo's.
     caps: ServoConfig = Field(default_factory=ServoConfig)
 
 
@@ -66,7 +67,7 @@ class SiftLaw:
         target = demo.frames[index]
         self.relative_grasp: NDArray[np.float64] = np.linalg.inv(tcps[index]) @ grasp
         self.matcher = SiftMatcher(target.color)
-        self._patience = Patience(self.config.give_up_s)
+        self._patience = Patience(self.config.caps, self.config.give_up_s)
         self._settled = 0
 
     def step(
@@ -82,7 +83,9 @@ class SiftLaw:
         depth = _depth_at(frame.depth_m, matches.frame_px)
         keep = np.isfinite(depth) & (depth > 0)
         if keep.sum() < self.config.min_matches:
-            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, None)
+            # It searches as ours does, backing off along the hand's approach (its z).
+            tcp = np.asarray(base_T_tcp, dtype=np.float64)
+            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, None, tcp, tcp[:3, 2])
         self._patience.acted()
         now_px, goal_px = matches.frame_px[keep], matches.target_px[keep]
         error_px = float(np.mean(np.linalg.norm(now_px - goal_px, axis=1)))

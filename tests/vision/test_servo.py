@@ -54,15 +54,22 @@ def test_the_servo_holds_on_nothing_seen_and_reaches_the_pregrasp_on_a_grasp_see
                     feed,
                     lambda f, c: ImageDetections.empty(),
                     demo,
-                    ServoConfig(give_up_s=1.0),
+                    ServoConfig(give_up_s=2.0),
                     timeout_s=10.0,
                 )
                 assert blind.status == "gave_up"
-                # Nothing seen is held; a frame late under load (camera_silent) is held too.
-                assert "no_detection" in blind.statuses
-                assert set(blind.statuses) <= {"no_detection", "camera_silent", "gave_up"}
+                # Nothing seen is held, then searched for; a frame late under load
+                # (camera_silent) is held too.
+                assert {"no_detection", "searching"} <= set(blind.statuses)
+                holding = {"no_detection", "searching", "camera_silent", "gave_up"}
+                assert set(blind.statuses) <= holding
                 held = client.state(timeout_s=5.0).ee_pose
-                assert np.linalg.norm(held[:3, 3] - start[:3, 3]) < 0.003  # no lunge
+                # No lunge: the search only backed the hand off along the approach.
+                moved = held[:3, 3] - start[:3, 3]
+                approach = demo.base_T_tcp_grasp[:3, 2]
+                along = float(moved @ approach)
+                assert -ServoConfig().search_back_m - 0.003 < along < -0.002
+                assert np.linalg.norm(moved - along * approach) < 0.003
                 seen = servo_to_pregrasp(client, feed, DemoLabel(demo), demo, timeout_s=40.0)
                 assert seen.status == "reached", seen.to_json()
                 reached = client.state(timeout_s=5.0).ee_pose

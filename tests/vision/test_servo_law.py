@@ -64,7 +64,7 @@ def test_the_servo_reaches_the_pregrasp_and_follows_a_moved_mechanism() -> None:
 
 
 def test_without_a_detection_depth_or_frame_it_holds_then_gives_up() -> None:
-    config = ServoConfig(give_up_s=1.0)
+    config = ServoConfig(give_up_s=1.0, search_back_m=0.0)
     servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
     truth = grasp_at(0.0)
     tcp = _start(truth)
@@ -91,6 +91,44 @@ def test_without_a_detection_depth_or_frame_it_holds_then_gives_up() -> None:
         assert step.goal is not None and np.array_equal(step.goal, goal)  # a hold keeps it
     again = servo.step(1.3, tcp, camera, K, _detections(truth, camera), depth_image(camera))
     assert again.status is ServoStatus.TRACKING  # a detection ends the hold
+
+
+def test_finding_nothing_it_backs_off_along_the_approach_and_holds_there() -> None:
+    config = ServoConfig(give_up_s=6.0, search_after_s=0.5, search_back_m=0.06)
+    servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
+    truth = grasp_at(0.0)
+    tcp = _start(truth)
+    camera = tcp @ TCP_T_CAMERA
+    goal = servo.step(0.0, tcp, camera, K, _detections(truth, camera), depth_image(camera)).goal
+    assert goal is not None
+    start = tcp.copy()
+    nothing = ImageDetections.empty()
+    statuses = []
+    for i in range(1, int(5.0 / DT_S)):
+        step = servo.step(i * DT_S, tcp, tcp @ TCP_T_CAMERA, K, nothing, depth_image(camera))
+        statuses.append(step.status)
+        assert step.goal is not None and np.array_equal(step.goal, goal)  # kept, not guessed
+        assert not step.twist[3:].any()  # the hand does not turn
+        assert np.linalg.norm(step.twist[:3]) <= config.search_speed_m_s + 1e-12
+        if step.status is ServoStatus.SEARCHING:
+            assert i * DT_S >= config.search_after_s
+        else:
+            assert step.status is ServoStatus.NO_DETECTION and not step.twist.any()
+        tcp = _integrate(tcp, step.twist)
+    assert ServoStatus.SEARCHING in statuses
+    moved = tcp[:3, 3] - start[:3, 3]
+    approach = goal[:3, 2]
+    # Straight back along the approach, away from the grasp, and no further than allowed.
+    assert float(moved @ approach) == pytest.approx(-config.search_back_m, abs=0.002)
+    assert np.linalg.norm(moved - (moved @ approach) * approach) < 1e-9
+    # A silent camera does not search; patience runs out all the same.
+    assert servo.step(5.5, tcp, None).status is ServoStatus.CAMERA_SILENT
+    assert servo.step(6.1, tcp, None).status is ServoStatus.GAVE_UP
+    # A detection ends the search; the next one starts again from where the hand is then.
+    seen = servo.step(
+        6.2, tcp, tcp @ TCP_T_CAMERA, K, _detections(truth, camera), depth_image(camera)
+    )
+    assert seen.status is ServoStatus.TRACKING
 
 
 def test_the_twist_is_capped_keeping_its_direction() -> None:
