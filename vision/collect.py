@@ -261,6 +261,15 @@ def collect(
                     f"{failures_in_a_row} sweeps in a row failed ({summary.failures}; the"
                     f" last: {summary.last_failure}); {summary.images} images kept in {out}"
                 )
+    if summary.images < images:
+        log.warning(
+            "%d of the %d images asked for: the cone's views ran out (%d sweeps out of reach,"
+            " %d failed)",
+            summary.images,
+            images,
+            summary.skipped_sweeps,
+            summary.failed_sweeps,
+        )
     summary.wall_s = time.perf_counter() - began
     summary.device_s = client.state().time_s - device_began
     return summary

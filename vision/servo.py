@@ -188,7 +188,8 @@ def detector_law(
 ) -> DetectorLaw:
     """Our servo's law on ``detector``, calibrated on the demonstration (the module)."""
     offset = calibrate_offset(demo_views(demo))
-    return DetectorLaw(GraspServo(offset, demo.base_T_tcp_grasp[:3, 2], config), detector)
+    grasp = demo.base_T_tcp_grasp
+    return DetectorLaw(GraspServo(offset, grasp[:3, 2], config, prior_grasp=grasp), detector)
 
 
 def run_servo(

@@ -11,16 +11,24 @@ and the status says why; after ``give_up_s`` of holding the status is ``gave_up`
 caller stops. A hold never moves the goal, so the arm never lunges at a guess.
 
 A camera that sees but finds nothing searches (``Patience``): after ``search_after_s`` of
-holding, the hand backs straight off along the grasp's approach, ``search_back_m`` at most,
-slowly, and holds there. Backing off is the one move that cannot run into what it has lost,
-and it widens the view: a mechanism the person moved toward the hand (a drawer moved along
-the table comes nearer a hand that approaches its front) is seen again from the distances
-the detector learned (``vision.cone``), and one moved aside comes back into the frame.
+holding, the hand goes to a search pose, a grasp it knows backed off ``search_back_m``
+past the pre-grasp, and holds there; the goal's first, then, after ``search_dwell_s`` there
+with nothing seen, the demonstrated grasp's (the only one before any detection). The
+mechanism is near where it was shown, and from a search pose the camera looks at that
+place down the grasp's approach, as the demonstration's own views did (``vision.cone``); a
+goal taken from a far view can be centimetres off, and the handle out of the frame from
+its search pose. A free start can leave the grasped part
+at the image's edge, where the detector never saw one; a mechanism the person moved toward
+the hand (a drawer moved along the table comes nearer a hand that approaches its front)
+is seen again from the distances the detector learned. The search pose lies further back
+along the approach than the pre-grasp the servo drives to anyway, so a search never takes
+the hand nearer the mechanism than tracking would.
 """
 
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -60,14 +68,26 @@ class ServoConfig(Model):
     #: Weight of a new grasp estimate in the goal (1: take each frame's as it is).
     goal_alpha: Fraction = 0.5
     #: Holding longer than this (no detection, no depth, no frame) gives up [s].
-    give_up_s: Positive = 5.0
+    give_up_s: Positive = 8.0
     #: Holding this long on frames that show nothing usable starts the search [s] ...
     search_after_s: Annotated[Finite, Field(ge=0.0)] = 0.6
-    #: ... which backs the hand off along the approach by this much at most [m] (0: hold
-    #: still until giving up) ...
+    #: ... at the best known grasp backed off this much past ``standoff_m`` [m] ...
     search_back_m: Annotated[Finite, Field(ge=0.0, le=0.3)] = 0.08
-    #: ... at this speed [m/s].
-    search_speed_m_s: Positive = 0.04
+    #: ... reached at this speed and turn rate at most [m/s], [rad/s].
+    #: A free start is 20-40 cm back from the grasp: its search pose, 23 cm back, is
+    #: reached within about 2 s.
+    search_speed_m_s: Positive = 0.08
+    search_turn_rad_s: Positive = 0.5
+    #: A search pose held this long with nothing seen passes the search on to the next
+    #: (the goal's, then the demonstrated grasp's) [s].
+    search_dwell_s: Annotated[Finite, Field(ge=0.0)] = 0.5
+    #: Whether the law searches at all (False: it holds still until giving up).
+    search: bool = True
+
+
+#: A search pose is reached within this much [m], [rad].
+SEARCH_THERE_M = 0.01
+SEARCH_THERE_RAD = 0.05
 
 
 class ServoStatus(enum.StrEnum):
@@ -93,16 +113,23 @@ class ServoStep:
 class Patience:
     """How long a law has been holding, and its search (see the module): a hold says why
     until ``give_up_s`` has passed since the first of a run of holds, then ``gave_up``; a
-    frame acted on ends the run. A hold given the TCP and the approach, on a frame that
+    frame acted on ends the run. A hold given the TCP and search poses, on a frame that
     showed nothing usable, searches once ``search_after_s`` has passed: a twist toward the
-    TCP's position at the search's start moved ``search_back_m`` back along the approach,
-    its orientation kept."""
+    search pose of the moment, capped at ``search_speed_m_s`` and ``search_turn_rad_s``,
+    the next pose's once this one has been held ``search_dwell_s``."""
 
     def __init__(self, config: ServoConfig, give_up_s: float | None = None) -> None:
         self.config = config
         self.give_up_s = config.give_up_s if give_up_s is None else give_up_s
         self._since_s: float | None = None
-        self._search_to: FloatArray | None = None
+        self._leg = 0
+        self._there_since_s: float | None = None
+        self._caps = config.model_copy(
+            update={
+                "max_speed_m_s": config.search_speed_m_s,
+                "max_turn_rad_s": config.search_turn_rad_s,
+            }
+        )
 
     def hold(
         self,
@@ -110,39 +137,43 @@ class Patience:
         why: ServoStatus,
         goal: FloatArray | None,
         tcp: FloatArray | None = None,
-        approach: FloatArray | None = None,
+        search_poses: Sequence[FloatArray] = (),
     ) -> ServoStep:
         """A zero twist with ``why``, a search's twist, or, out of patience, ``gave_up``;
-        ``goal`` kept. Without ``tcp`` and ``approach`` (or with a silent camera) it holds."""
+        ``goal`` kept. Without ``tcp`` and search poses (or with a silent camera) it holds."""
         if self._since_s is None:
             self._since_s = now_s
         held_s = now_s - self._since_s
         if held_s > self.give_up_s:
             return ServoStep(ServoStatus.GAVE_UP, np.zeros(6), goal)
-        config = self.config
         searches = (
             tcp is not None
-            and approach is not None
+            and len(search_poses) > 0
             and why is not ServoStatus.CAMERA_SILENT
-            and config.search_back_m > 0.0
-            and held_s >= config.search_after_s
+            and self.config.search
+            and held_s >= self.config.search_after_s
         )
         if not searches:
             return ServoStep(why, np.zeros(6), goal)
-        assert tcp is not None and approach is not None
-        if self._search_to is None:
-            back = np.asarray(approach, dtype=np.float64)
-            self._search_to = tcp[:3, 3] - config.search_back_m * back / np.linalg.norm(back)
-        twist = np.zeros(6)
-        twist[:3] = config.gain_per_s * (self._search_to - tcp[:3, 3])
-        speed = float(np.linalg.norm(twist[:3]))
-        if speed > config.search_speed_m_s:
-            twist[:3] *= config.search_speed_m_s / speed
-        return ServoStep(ServoStatus.SEARCHING, twist, goal)
+        assert tcp is not None
+        last = len(search_poses) - 1
+        target = search_poses[min(self._leg, last)]
+        error = pose_error(target, tcp)
+        there = bool(
+            np.linalg.norm(error[:3]) < SEARCH_THERE_M
+            and np.linalg.norm(error[3:]) < SEARCH_THERE_RAD
+        )
+        if not there or self._leg >= last:
+            self._there_since_s = None
+        elif self._there_since_s is None:
+            self._there_since_s = now_s
+        elif now_s - self._there_since_s >= self.config.search_dwell_s:
+            self._leg, self._there_since_s = self._leg + 1, None
+            target = search_poses[self._leg]
+        return ServoStep(ServoStatus.SEARCHING, twist_toward(target, tcp, self._caps), goal)
 
     def acted(self) -> None:
-        self._since_s = None
-        self._search_to = None
+        self._since_s, self._leg, self._there_since_s = None, 0, None
 
 
 def twist_toward(target: Any, current: Any, config: ServoConfig) -> FloatArray:
@@ -195,13 +226,22 @@ class GraspServo:
         offset: GraspOffset,
         approach_base: Any,
         config: ServoConfig | None = None,
+        prior_grasp: Any | None = None,
     ) -> None:
         self.offset = offset
         self.approach = np.asarray(approach_base, dtype=np.float64)
         self.config = config or ServoConfig()
+        #: Where the grasp is thought to be before any detection (the demonstrated grasp,
+        #: (4, 4)), searched from; None: no search before the first detection.
+        self.prior_grasp = None if prior_grasp is None else np.asarray(prior_grasp, np.float64)
         self.goal: FloatArray | None = None
         self._patience = Patience(self.config)
         self._settled = 0
+
+    @property
+    def search_standoff_m(self) -> float:
+        """How far back from the best known grasp the search goes [m]."""
+        return self.config.standoff_m + self.config.search_back_m
 
     def step(
         self,
@@ -217,11 +257,11 @@ class GraspServo:
         tcp = np.asarray(base_T_tcp, dtype=np.float64)
         if detections is None:
             return self._patience.hold(now_s, ServoStatus.CAMERA_SILENT, self.goal)
-        # The search backs off along the goal's approach, the demonstrated one before a goal.
-        approach = self.approach if self.goal is None else self.goal[:3, 2]
+        known = [g for g in (self.goal, self.prior_grasp) if g is not None]
+        search = [standoff(g, self.search_standoff_m) for g in known]
         best = best_detection(detections, self.config.min_score)
         if best is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal, tcp, approach)
+            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal, tcp, search)
         box = Box(*(float(v) for v in detections.boxes[best]))
         estimate = grasp_pose(
             box,
@@ -234,7 +274,7 @@ class GraspServo:
             closing_hint_base=tcp[:3, 1],
         )
         if estimate is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal, tcp, approach)
+            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal, tcp, search)
         self._patience.acted()
         alpha = self.config.goal_alpha
         self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)

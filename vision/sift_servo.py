@@ -29,7 +29,14 @@ from vision.camera_feed import CameraFrame
 from vision.collect import target_tcp_pose
 from vision.grasp_demo import GraspDemonstration
 from vision.ibvs import camera_twist_to_base, ibvs_camera_twist, normalized_points
-from vision.servo_law import Patience, ServoConfig, ServoStatus, ServoStep, cap_twist
+from vision.servo_law import (
+    Patience,
+    ServoConfig,
+    ServoStatus,
+    ServoStep,
+    cap_twist,
+    standoff,
+)
 from vision.sift_match import SiftMatcher
 
 Positive = Annotated[Finite, Field(gt=0.0)]
@@ -46,7 +53,7 @@ class SiftServoConfig(Model):
     settle_frames: Annotated[int, Field(ge=1, le=100)] = 5
     #: Fewer matches with depth than this are none (IBVS needs 3; 6 for some redundancy).
     min_matches: Annotated[int, Field(ge=3, le=1000)] = 6
-    give_up_s: Positive = 5.0
+    give_up_s: Positive = 8.0
     #: The speed caps and the search, as our servo's.
     caps: ServoConfig = Field(default_factory=ServoConfig)
 
@@ -66,6 +73,8 @@ class SiftLaw:
         index = int(np.argmin(np.abs(np.array(back) - self.config.caps.standoff_m)))
         target = demo.frames[index]
         self.relative_grasp: NDArray[np.float64] = np.linalg.inv(tcps[index]) @ grasp
+        caps = self.config.caps
+        self.search_pose = standoff(grasp, caps.standoff_m + caps.search_back_m)
         self.matcher = SiftMatcher(target.color)
         self._patience = Patience(self.config.caps, self.config.give_up_s)
         self._settled = 0
@@ -83,9 +92,11 @@ class SiftLaw:
         depth = _depth_at(frame.depth_m, matches.frame_px)
         keep = np.isfinite(depth) & (depth > 0)
         if keep.sum() < self.config.min_matches:
-            # It searches as ours does, backing off along the hand's approach (its z).
+            # It searches as ours does before a detection, from the demonstrated grasp.
             tcp = np.asarray(base_T_tcp, dtype=np.float64)
-            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, None, tcp, tcp[:3, 2])
+            return self._patience.hold(
+                now_s, ServoStatus.NO_DETECTION, None, tcp, [self.search_pose]
+            )
         self._patience.acted()
         now_px, goal_px = matches.frame_px[keep], matches.target_px[keep]
         error_px = float(np.mean(np.linalg.norm(now_px - goal_px, axis=1)))

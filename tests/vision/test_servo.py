@@ -64,12 +64,18 @@ def test_the_servo_holds_on_nothing_seen_and_reaches_the_pregrasp_on_a_grasp_see
                 holding = {"no_detection", "searching", "camera_silent", "gave_up"}
                 assert set(blind.statuses) <= holding
                 held = client.state(timeout_s=5.0).ee_pose
-                # No lunge: the search only backed the hand off along the approach.
-                moved = held[:3, 3] - start[:3, 3]
-                approach = demo.base_T_tcp_grasp[:3, 2]
-                along = float(moved @ approach)
-                assert -ServoConfig().search_back_m - 0.003 < along < -0.002
-                assert np.linalg.norm(moved - along * approach) < 0.003
+                # No lunge: the search went toward the demonstrated grasp backed off past
+                # the pre-grasp, never nearer the grasp than that or than the start.
+                config = ServoConfig()
+                search = standoff(demo.base_T_tcp_grasp, config.standoff_m + config.search_back_m)
+                grasp_at, approach = demo.base_T_tcp_grasp[:3, 3], demo.base_T_tcp_grasp[:3, 2]
+
+                def back_m(pose: np.ndarray) -> float:
+                    return -float((pose[:3, 3] - grasp_at) @ approach)
+
+                assert back_m(held) > min(back_m(start), back_m(search)) - 0.003
+                to_search = [np.linalg.norm(p[:3, 3] - search[:3, 3]) for p in (start, held)]
+                assert to_search[1] < to_search[0] - 0.005
                 seen = servo_to_pregrasp(client, feed, DemoLabel(demo), demo, timeout_s=40.0)
                 assert seen.status == "reached", seen.to_json()
                 reached = client.state(timeout_s=5.0).ee_pose

@@ -93,42 +93,95 @@ def test_without_a_detection_depth_or_frame_it_holds_then_gives_up() -> None:
     assert again.status is ServoStatus.TRACKING  # a detection ends the hold
 
 
-def test_finding_nothing_it_backs_off_along_the_approach_and_holds_there() -> None:
-    config = ServoConfig(give_up_s=6.0, search_after_s=0.5, search_back_m=0.06)
+def _search(
+    servo: GraspServo, tcp: np.ndarray, start_s: float, seconds: float
+) -> tuple[np.ndarray, list[ServoStatus], list[float]]:
+    """Frames that show nothing for ``seconds``: the hand where the twists take it, the
+    statuses, and how far back along the approach from the grasp it was at each [m]."""
+    config = servo.config
+    nothing = ImageDetections.empty()
+    statuses, backs = [], []
+    for i in range(int(seconds / DT_S)):
+        now = start_s + i * DT_S
+        camera = tcp @ TCP_T_CAMERA
+        step = servo.step(now, tcp, camera, K, nothing, depth_image(camera))
+        statuses.append(step.status)
+        assert np.linalg.norm(step.twist[:3]) <= config.search_speed_m_s + 1e-12
+        assert np.linalg.norm(step.twist[3:]) <= config.search_turn_rad_s + 1e-12
+        if step.status is ServoStatus.SEARCHING:
+            assert now - start_s >= config.search_after_s - 1e-9
+        else:
+            assert step.status is ServoStatus.NO_DETECTION and not step.twist.any()
+        tcp = _integrate(tcp, step.twist)
+        backs.append(-float((tcp[:3, 3] - grasp_at(0.0)[:3, 3]) @ DOWN))
+    return tcp, statuses, backs
+
+
+def test_finding_nothing_it_searches_from_further_back_along_the_known_grasp() -> None:
+    config = ServoConfig(give_up_s=12.0, search_after_s=0.5, search_back_m=0.06)
     servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
     truth = grasp_at(0.0)
     tcp = _start(truth)
     camera = tcp @ TCP_T_CAMERA
     goal = servo.step(0.0, tcp, camera, K, _detections(truth, camera), depth_image(camera)).goal
     assert goal is not None
-    start = tcp.copy()
-    nothing = ImageDetections.empty()
-    statuses = []
-    for i in range(1, int(5.0 / DT_S)):
-        step = servo.step(i * DT_S, tcp, tcp @ TCP_T_CAMERA, K, nothing, depth_image(camera))
-        statuses.append(step.status)
-        assert step.goal is not None and np.array_equal(step.goal, goal)  # kept, not guessed
-        assert not step.twist[3:].any()  # the hand does not turn
-        assert np.linalg.norm(step.twist[:3]) <= config.search_speed_m_s + 1e-12
-        if step.status is ServoStatus.SEARCHING:
-            assert i * DT_S >= config.search_after_s
-        else:
-            assert step.status is ServoStatus.NO_DETECTION and not step.twist.any()
-        tcp = _integrate(tcp, step.twist)
+    tcp, statuses, backs = _search(servo, tcp, DT_S, 10.0)
+    assert servo.goal is not None and np.array_equal(servo.goal, goal)  # kept, not guessed
     assert ServoStatus.SEARCHING in statuses
-    moved = tcp[:3, 3] - start[:3, 3]
-    approach = goal[:3, 2]
-    # Straight back along the approach, away from the grasp, and no further than allowed.
-    assert float(moved @ approach) == pytest.approx(-config.search_back_m, abs=0.002)
-    assert np.linalg.norm(moved - (moved @ approach) * approach) < 1e-9
+    # It ends at the goal backed off past the pre-grasp, looking down the approach, and
+    # was never nearer the grasp than where it began (16 cm back).
+    search = standoff(goal, config.standoff_m + config.search_back_m)
+    error = pose_error(search, tcp)
+    assert np.linalg.norm(error[:3]) < 0.003 and np.linalg.norm(error[3:]) < 0.01
+    assert min(backs) >= 0.16 - 0.002
     # A silent camera does not search; patience runs out all the same.
-    assert servo.step(5.5, tcp, None).status is ServoStatus.CAMERA_SILENT
-    assert servo.step(6.1, tcp, None).status is ServoStatus.GAVE_UP
-    # A detection ends the search; the next one starts again from where the hand is then.
-    seen = servo.step(
-        6.2, tcp, tcp @ TCP_T_CAMERA, K, _detections(truth, camera), depth_image(camera)
-    )
+    assert servo.step(10.5, tcp, None).status is ServoStatus.CAMERA_SILENT
+    assert servo.step(12.1, tcp, None).status is ServoStatus.GAVE_UP
+    # A detection ends the search.
+    camera = tcp @ TCP_T_CAMERA
+    seen = servo.step(12.2, tcp, camera, K, _detections(truth, camera), depth_image(camera))
     assert seen.status is ServoStatus.TRACKING
+
+
+def test_before_any_detection_it_searches_from_the_demonstrated_grasp_if_it_has_one() -> None:
+    config = ServoConfig(give_up_s=12.0, search_after_s=0.5)
+    shown = grasp_at(-30.0)
+    tcp = _start(grasp_at(0.0))
+    blind = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
+    held, statuses, _ = _search(blind, tcp, 0.0, 2.0)
+    assert set(statuses) == {ServoStatus.NO_DETECTION} and np.array_equal(held, tcp)
+    prior = GraspServo(calibrate_offset(demo_views(12)), DOWN, config, prior_grasp=shown)
+    searched, statuses, _ = _search(prior, tcp, 0.0, 10.0)
+    assert prior.goal is None  # the prior is searched from, never taken for a detection
+    error = pose_error(standoff(shown, config.standoff_m + config.search_back_m), searched)
+    assert np.linalg.norm(error[:3]) < 0.003 and np.linalg.norm(error[3:]) < 0.01
+
+
+def test_a_search_from_the_goal_that_finds_nothing_goes_on_to_the_demonstrated_grasp() -> None:
+    config = ServoConfig(give_up_s=30.0, search_after_s=0.5, search_dwell_s=0.5)
+    shown = grasp_at(0.0)
+    wrong = grasp_at(0.0, (0.62, 0.04))  # a goal taken 4 cm off, from a far view
+    servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config, prior_grasp=shown)
+    tcp = _start(shown)
+    camera = tcp @ TCP_T_CAMERA
+    assert (
+        servo.step(0.0, tcp, camera, K, _detections(wrong, camera), depth_image(camera)).goal
+        is not None
+    )
+    back = config.standoff_m + config.search_back_m
+    assert servo.goal is not None
+    at_goal, at_shown = standoff(servo.goal, back), standoff(shown, back)
+    nearest = []
+    for i in range(1, int(12.0 / DT_S)):
+        camera = tcp @ TCP_T_CAMERA
+        step = servo.step(i * DT_S, tcp, camera, K, ImageDetections.empty(), depth_image(camera))
+        assert step.status in (ServoStatus.NO_DETECTION, ServoStatus.SEARCHING)
+        tcp = _integrate(tcp, step.twist)
+        nearest.append(np.linalg.norm(pose_error(at_goal, tcp)[:3]))
+    # It went to the goal's search pose first, and on from there to the demonstrated one's.
+    assert min(nearest) < 0.01
+    error = pose_error(at_shown, tcp)
+    assert np.linalg.norm(error[:3]) < 0.003 and np.linalg.norm(error[3:]) < 0.01
 
 
 def test_the_twist_is_capped_keeping_its_direction() -> None:
