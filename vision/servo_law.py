@@ -84,6 +84,11 @@ class ServoConfig(Model):
     #: Whether the law searches at all (False: it holds still until giving up).
     search: bool = True
 
+    @property
+    def search_standoff_m(self) -> float:
+        """How far back from the best known grasp a search pose lies [m]."""
+        return self.standoff_m + self.search_back_m
+
 
 #: A search pose is reached within this much [m], [rad].
 SEARCH_THERE_M = 0.01
@@ -238,11 +243,6 @@ class GraspServo:
         self._patience = Patience(self.config)
         self._settled = 0
 
-    @property
-    def search_standoff_m(self) -> float:
-        """How far back from the best known grasp the search goes [m]."""
-        return self.config.standoff_m + self.config.search_back_m
-
     def step(
         self,
         now_s: float,
@@ -257,11 +257,9 @@ class GraspServo:
         tcp = np.asarray(base_T_tcp, dtype=np.float64)
         if detections is None:
             return self._patience.hold(now_s, ServoStatus.CAMERA_SILENT, self.goal)
-        known = [g for g in (self.goal, self.prior_grasp) if g is not None]
-        search = [standoff(g, self.search_standoff_m) for g in known]
         best = best_detection(detections, self.config.min_score)
         if best is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DETECTION, self.goal, tcp, search)
+            return self._hold(now_s, ServoStatus.NO_DETECTION, tcp)
         box = Box(*(float(v) for v in detections.boxes[best]))
         estimate = grasp_pose(
             box,
@@ -274,7 +272,7 @@ class GraspServo:
             closing_hint_base=tcp[:3, 1],
         )
         if estimate is None:
-            return self._patience.hold(now_s, ServoStatus.NO_DEPTH, self.goal, tcp, search)
+            return self._hold(now_s, ServoStatus.NO_DEPTH, tcp)
         self._patience.acted()
         alpha = self.config.goal_alpha
         self.goal = estimate if self.goal is None else blend(self.goal, estimate, alpha)
@@ -288,3 +286,10 @@ class GraspServo:
         if self._settled >= self.config.settle_frames:
             return ServoStep(ServoStatus.REACHED, np.zeros(6), self.goal)
         return ServoStep(ServoStatus.TRACKING, twist_toward(target, tcp, self.config), self.goal)
+
+    def _hold(self, now_s: float, why: ServoStatus, tcp: FloatArray) -> ServoStep:
+        """A hold on a frame that showed nothing usable, searching from the goal's search
+        pose, then the demonstrated grasp's."""
+        known = [g for g in (self.goal, self.prior_grasp) if g is not None]
+        search = [standoff(g, self.config.search_standoff_m) for g in known]
+        return self._patience.hold(now_s, why, self.goal, tcp, search)

@@ -73,8 +73,7 @@ class SiftLaw:
         index = int(np.argmin(np.abs(np.array(back) - self.config.caps.standoff_m)))
         target = demo.frames[index]
         self.relative_grasp: NDArray[np.float64] = np.linalg.inv(tcps[index]) @ grasp
-        caps = self.config.caps
-        self.search_pose = standoff(grasp, caps.standoff_m + caps.search_back_m)
+        self.search_pose = standoff(grasp, self.config.caps.search_standoff_m)
         self.matcher = SiftMatcher(target.color)
         self._patience = Patience(self.config.caps, self.config.give_up_s)
         self._settled = 0

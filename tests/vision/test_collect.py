@@ -161,16 +161,26 @@ class _SilentFeed:
         raise CameraSilentError(f"camera silent: no frame for {timeout_s} s")
 
 
-def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
-    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+def _silent_sweep(
+    ready: np.ndarray, shift_m: tuple[float, float, float]
+) -> tuple[_Robot, CollectSummary]:
+    """A two-view sweep, 2 cm long, from the hand at ``ready`` moved by ``shift_m`` in the
+    base frame, run on a silent camera: the robot and the summary it leaves."""
     robot = _Robot(ready)
     summary = CollectSummary()
     reach = Reach(ready, _pose((0.0, 0.0, 0.1034), (0.0, 0.0, 0.0)), np.eye(4))
     demo = SimpleNamespace(tcp_T_camera=np.eye(4))
     hand = flange_pose(ready) @ reach.flange_T_tcp
+    hand[:3, 3] += shift_m
     waypoints = [hand, hand @ _pose((0.0, 0.02, 0.0), (0.0, 0.0, 0.0))]
     sweep = _Sweep(robot, _SilentFeed(), demo, None, summary, None, 10, reach)  # type: ignore[arg-type]
     sweep.run(waypoints, quota=10, appearance_seed=0)
+    return robot, summary
+
+
+def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    robot, summary = _silent_sweep(ready, (0.0, 0.0, 0.0))
     assert robot.aborted == ["sweep"]  # the arm is not left sweeping blind
     assert summary.failed_sweeps == 1 and summary.images == 0
     assert "camera silent" in summary.last_failure
@@ -179,15 +189,7 @@ def test_a_camera_gone_silent_ends_the_sweep_as_a_counted_failure() -> None:
 
 def test_a_sweep_out_of_reach_is_skipped_without_moving_the_arm() -> None:
     ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
-    robot = _Robot(ready)
-    summary = CollectSummary()
-    reach = Reach(ready, _pose((0.0, 0.0, 0.1034), (0.0, 0.0, 0.0)), np.eye(4))
-    demo = SimpleNamespace(tcp_T_camera=np.eye(4))
-    far = flange_pose(ready) @ reach.flange_T_tcp
-    far[:3, 3] += (1.0, 0.0, 0.0)  # beyond the arm's 0.855 m
-    waypoints = [far, far @ _pose((0.0, 0.02, 0.0), (0.0, 0.0, 0.0))]
-    sweep = _Sweep(robot, _SilentFeed(), demo, None, summary, None, 10, reach)  # type: ignore[arg-type]
-    sweep.run(waypoints, quota=10, appearance_seed=0)
+    robot, summary = _silent_sweep(ready, (1.0, 0.0, 0.0))  # beyond the arm's 0.855 m
     assert robot.started == [] and robot.aborted == []  # planned out: nothing moved
     # Not a failed sweep (those, five in a row, say the arm is stuck): a skipped one.
     assert summary.skipped_sweeps == 1 and summary.failed_sweeps == 0

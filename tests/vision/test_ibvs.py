@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.vision.textures import blobs
 from vision.ibvs import (
     camera_twist_to_base,
     ibvs_camera_twist,
@@ -94,19 +95,8 @@ def test_the_camera_twist_becomes_the_tcps_in_the_base_frame() -> None:
     assert np.allclose(turn, twist_b[3:], atol=1e-5)
 
 
-def _texture(seed: int, size: tuple[int, int] = (240, 320)) -> np.ndarray:
-    """Blobs of grey on grey: corners and blobs for SIFT, no repeating pattern."""
-    rng = np.random.default_rng(seed)
-    image = np.full(size, 90, np.uint8)
-    for _ in range(60):
-        y, x = rng.integers(0, size[0]), rng.integers(0, size[1])
-        h, w = rng.integers(4, 25, 2)
-        image[y : y + h, x : x + w] = rng.integers(0, 255)
-    return image
-
-
 def test_sift_matches_recover_a_known_shift_and_refuse_an_unrelated_frame() -> None:
-    target = _texture(0)
+    target = blobs(0)
     frame = np.full_like(target, 90)
     frame[:, 12:] = target[:, :-12]  # the scene 12 px to the right
     frame[7:, :] = frame[:-7, :].copy()  # and 7 px down

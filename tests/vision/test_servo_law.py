@@ -64,7 +64,7 @@ def test_the_servo_reaches_the_pregrasp_and_follows_a_moved_mechanism() -> None:
 
 
 def test_without_a_detection_depth_or_frame_it_holds_then_gives_up() -> None:
-    config = ServoConfig(give_up_s=1.0, search_back_m=0.0)
+    config = ServoConfig(give_up_s=1.0, search=False)
     servo = GraspServo(calibrate_offset(demo_views(12)), DOWN, config)
     truth = grasp_at(0.0)
     tcp = _start(truth)

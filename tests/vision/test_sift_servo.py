@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from drivers.spatial import pose_error
+from tests.vision.textures import blobs
 from vision.camera_feed import CameraFrame
 from vision.grasp_demo import DemoFrame, GraspDemonstration
 from vision.ibvs import interaction_matrix, normalized_points
@@ -22,15 +23,9 @@ K = np.array([[300.0, 0.0, 160.0], [0.0, 300.0, 120.0], [0.0, 0.0, 1.0]])
 PLANE_DEPTH_M = 0.3
 
 
-def _texture(seed: int, size: tuple[int, int] = (240, 320)) -> np.ndarray:
-    """Blobs of grey on grey, as RGB: corners for SIFT, no repeating pattern."""
-    rng = np.random.default_rng(seed)
-    image = np.full(size, 90, np.uint8)
-    for _ in range(60):
-        y, x = rng.integers(0, size[0]), rng.integers(0, size[1])
-        h, w = rng.integers(4, 25, 2)
-        image[y : y + h, x : x + w] = rng.integers(0, 255)
-    return np.repeat(image[:, :, None], 3, axis=2)
+def _texture(seed: int) -> np.ndarray:
+    """``textures.blobs`` as RGB."""
+    return np.repeat(blobs(seed)[:, :, None], 3, axis=2)
 
 
 def _at(z_m: float) -> np.ndarray:
