@@ -1,9 +1,11 @@
-"""Decoding and checking the streamed commands (``cmd/twist``, ``cmd/stop``).
+"""Decoding and checking the streamed commands (``cmd/twist``, ``cmd/stop``), and
+``StreamedCommands``, the loop's command source over zenoh subscribers.
 
 Everything a client sends is checked before anything of it is applied: a payload that is not
 the message (its encoding, its bytes, a field unknown to this protocol), a missing client name
 or stamp, a wrong length, a NaN, a speed above the daemon's limit or a deadline out of range
-raises CommandError naming the field, and the loop publishes a REJECTED event instead. The
+raises CommandError naming the field, and the loop publishes a REJECTED event instead.
+The decoding happens on the I/O side of the daemon; the loop sees ``ports.ReceivedTwist``. The
 checks never raise anything else, whatever the values: a command can never count as an
 internal error of the loop.
 """
@@ -11,13 +13,12 @@ internal error of the loop.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import zenoh
-from numpy.typing import NDArray
 
+from controller.daemon.ports import ReceivedStop, ReceivedTwist, Refusal, TwistTarget
 from controller.daemon.requests import CLIENT_NAME
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import WireError, parse
@@ -36,27 +37,8 @@ class CommandError(WireError):
     """A command was rejected; ``field`` names the offending part."""
 
 
-@dataclass(frozen=True, slots=True)
-class TwistTarget:
-    """A checked twist command.
-
-    Attributes:
-        client: Who streams it.
-        seq: The client's sequence number (>= 1).
-        twist: (6,) [m/s, rad/s] in the base frame.
-        deadline_s: How long it stays good after its stamp [s].
-        stamp_ns: Time of sending on the daemon's wall clock [ns].
-    """
-
-    client: str
-    seq: int
-    twist: NDArray[np.float64]
-    deadline_s: float
-    stamp_ns: int
-
-
 def _message(cls: type[M], payload: bytes, encoding: zenoh.Encoding | None) -> M:
-    if len(payload) > MAX_COMMAND_BYTES:  # refused before parsing: this runs on the loop
+    if len(payload) > MAX_COMMAND_BYTES:  # refused before parsing: it may run on the loop
         raise CommandError("payload", f"{len(payload)} bytes; at most {MAX_COMMAND_BYTES}")
     try:
         return parse(cls, payload, encoding)
@@ -115,3 +97,63 @@ def decode_stop(payload: bytes, encoding: zenoh.Encoding | None) -> str:
     if len(reason) > 500:
         raise CommandError("reason", f"{len(reason)} characters; at most 500")
     return reason
+
+
+class Subscription(Protocol):
+    """A pull-mode zenoh subscriber (``try_recv`` returns a sample, with ``payload``,
+    ``encoding`` and ``key_expr``, or None)."""
+
+    def try_recv(self) -> Any: ...
+
+
+class StreamedCommands:
+    """The loop's ``ports.CommandSource`` over two pull-mode subscribers: each sample is
+    decoded and checked as it is taken.
+
+    Args:
+        twist_sub, stop_sub: Subscribers of ``cmd/twist`` (``cmd/twist/*`` with TLS) and
+            ``cmd/stop``.
+        max_linear_m_per_s, max_angular_rad_per_s: The speed limits a twist is checked by.
+        default_deadline_s: A twist's deadline when it leaves it 0 [s].
+    """
+
+    def __init__(
+        self,
+        twist_sub: Subscription,
+        stop_sub: Subscription,
+        max_linear_m_per_s: float,
+        max_angular_rad_per_s: float,
+        default_deadline_s: float = DEFAULT_DEADLINE_S,
+    ) -> None:
+        self._twist_sub, self._stop_sub = twist_sub, stop_sub
+        self._limits = (max_linear_m_per_s, max_angular_rad_per_s, default_deadline_s)
+
+    def next_stop(self) -> ReceivedStop | None:
+        sample = self._stop_sub.try_recv()
+        if sample is None:
+            return None
+        payload = sample.payload.to_bytes()
+        try:
+            return ReceivedStop(decode_stop(payload, sample.encoding), None, payload)
+        except CommandError as exc:
+            return ReceivedStop("", Refusal(exc.field, exc.reason), payload)
+        except Exception as exc:  # a bug of ours: the command is refused alone
+            return ReceivedStop("", _internal(exc), payload)
+
+    def next_twist(self) -> ReceivedTwist | None:
+        sample = self._twist_sub.try_recv()
+        if sample is None:
+            return None
+        payload = sample.payload.to_bytes()
+        sender = str(getattr(sample, "key_expr", "")).rpartition("/")[2]
+        try:
+            target = decode_twist(payload, sample.encoding, *self._limits)
+        except CommandError as exc:
+            return ReceivedTwist(None, Refusal(exc.field, exc.reason), sender, payload)
+        except Exception as exc:  # a bug of ours: the command is refused alone
+            return ReceivedTwist(None, _internal(exc), sender, payload)
+        return ReceivedTwist(target, None, sender, payload)
+
+
+def _internal(exc: Exception) -> Refusal:
+    return Refusal("payload", f"not applied: internal error {exc!r}")

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from controller.daemon.camera import FRAME_ID as CAMERA_FRAME_ID
 from controller.daemon.camera import CameraPublisher
+from controller.daemon.commands import StreamedCommands
 from controller.daemon.config import DaemonConfig
 from controller.daemon.devices import Devices, open_devices
 from controller.daemon.events import EventPublisher, Kind
@@ -203,6 +204,13 @@ class Daemon:
         stop_sub = session.declare_subscriber(
             keys.cmd_stop, zenoh.handlers.RingChannel(COMMAND_RING)
         )
+        commands = StreamedCommands(
+            twist_sub,
+            stop_sub,
+            cfg.safety.max_linear_speed_m_per_s,
+            cfg.safety.max_angular_speed_rad_per_s,
+            cfg.default_deadline_s,
+        )
         self.loop = ControlLoop(
             devices.arm,
             devices.force_torque,
@@ -212,8 +220,7 @@ class Daemon:
             state,
             wrench,
             self.recordings,
-            twist_sub,
-            stop_sub,
+            commands,
             (keys.cmd_twist, keys.cmd_stop),
             paced=devices.arm.real_time,
             default_deadline_s=cfg.default_deadline_s,

@@ -13,10 +13,11 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from controller.daemon.ports import Kind
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import header
 
-Kind = pb.Event.Kind
+__all__ = ["EventPublisher", "Kind"]
 #: Rejection events per source: a burst, refilled at a rate [1/s].
 REJECT_BURST = 20
 REJECT_RATE_PER_S = 10.0

@@ -5,14 +5,16 @@ and sim resets (other threads post those with ``call`` and wait for the answer).
 
 1. ``read_once`` (in sim the physics steps inside it, paced by the sim world), the F/T sample
    rotated into the base frame, the model terms;
-2. streamed commands drained from pull-mode zenoh subscribers (never callbacks: a callback
-   thread would fight the loop for the interpreter lock) and posted requests;
+2. streamed commands drained from the command source, decoded where they arrived (over
+   pull-mode zenoh subscribers, never callbacks: a callback thread would fight the loop for
+   the interpreter lock), and posted requests;
 3. the watchdog, then the safety checks, which may stop the active motion and hold;
 4. the active controller's torques, shaped by the safety layer, written with ``write_once``;
 5. ``state`` and ``wrench`` published, and the tick's timing recorded.
 
 Nothing a client sends can raise out of a tick: every command is checked first, and a
-failing skill or request fails alone.
+failing skill or request fails alone. The loop speaks plain Python types only
+(``controller.daemon.ports``): nothing here imports zenoh, protobuf or MCAP.
 """
 
 from __future__ import annotations
@@ -24,17 +26,24 @@ from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.daemon.commands import CommandError, decode_stop, decode_twist
-from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.lease import CommandLease, LeaseHeldError
 from controller.daemon.modes import CommandExecutor, Hold, Idle, Mode, Teach, Tick, TwistFollower
-from controller.daemon.publishers import SkillPublisher, StatePublisher, WrenchPublisher
-from controller.daemon.recorder import Recordings
+from controller.daemon.ports import (
+    CommandLog,
+    CommandSource,
+    EventOutput,
+    Kind,
+    ReceivedStop,
+    ReceivedTwist,
+    SkillOutput,
+    StateOutput,
+    WrenchOutput,
+)
 from controller.daemon.safety import CONTACT_FORCE, SafetyMonitor, Violation
 from controller.daemon.skills.base import Pose, SkillInput, SkillLimits, SkillStatus
 from controller.daemon.skills.registry import SkillPlan
@@ -65,13 +74,6 @@ MAX_CLOCK_AHEAD_S = 0.050
 _ZEROS6 = np.zeros(6)
 
 
-class Subscription(Protocol):
-    """A pull-mode zenoh subscriber (``try_recv`` returns a sample, with ``payload`` and
-    ``encoding``, or None)."""
-
-    def try_recv(self) -> Any: ...
-
-
 class LoopError(RuntimeError):
     """A posted request could not be carried out; ``field`` names the culprit, if any, and
     ``origin`` the class of the error raised on the loop thread (e.g. ``SkillSpecError``)."""
@@ -100,11 +102,11 @@ class ControlLoop:
     safety: The safety layer.
     events: Where events go.
     state_pub, wrench_pub: The loop's own topics.
-    recordings: Active recordings (commands are recorded too).
-    twist_sub, stop_sub: Pull-mode subscribers of ``cmd/twist`` and ``cmd/stop``.
+    recordings: Active recordings (accepted commands are recorded too).
+    commands: The streamed commands (``cmd/twist``, ``cmd/stop``), decoded.
     command_keys: (twist key, stop key), for recording the commands.
     paced: Whether the arm's ticks follow the wall clock (for the timing statistics).
-    default_deadline_s: Twist deadline when a command leaves it 0 [s].
+    default_deadline_s: How long a requested twist mode waits for a first twist [s].
     self_paced: Pace the ticks here, for a backend whose ``read_once`` does not wait (mock).
     wall_clock_ns: The wall clock that command stamps are judged by [ns] (tests stop it).
     lease: The command lease (docs/protocol.md): who may move the arm.
@@ -119,12 +121,11 @@ class ControlLoop:
         force_torque: ForceTorqueSensor | None,
         gripper_width: Callable[[], float],
         safety: SafetyMonitor,
-        events: EventPublisher,
-        state_pub: StatePublisher,
-        wrench_pub: WrenchPublisher | None,
-        recordings: Recordings,
-        twist_sub: Subscription,
-        stop_sub: Subscription,
+        events: EventOutput,
+        state_pub: StateOutput,
+        wrench_pub: WrenchOutput | None,
+        recordings: CommandLog,
+        commands: CommandSource,
         command_keys: tuple[str, str],
         paced: bool,
         default_deadline_s: float,
@@ -132,7 +133,7 @@ class ControlLoop:
         wall_clock_ns: Callable[[], int] = time.time_ns,
         lease: CommandLease | None = None,
         identity_in_key: bool = False,
-        skill_pub: SkillPublisher | None = None,
+        skill_pub: SkillOutput | None = None,
     ) -> None:
         self.arm = arm
         self.force_torque = force_torque
@@ -143,8 +144,7 @@ class ControlLoop:
         self._wrench_pub = wrench_pub
         self._skill_pub = skill_pub
         self._recordings = recordings
-        self._twist_sub = twist_sub
-        self._stop_sub = stop_sub
+        self._commands = commands
         self._twist_key, self._stop_key = command_keys
         self._default_deadline_s = default_deadline_s
         self.timing = LoopTiming(paced=paced)
@@ -523,57 +523,48 @@ class ControlLoop:
 
     # -- commands -----------------------------------------------------------------------------
     def _drain_commands(self, tick: Tick | None) -> None:
+        commands = self._commands
         for _ in range(MAX_COMMANDS_PER_TICK):
-            sample = self._stop_sub.try_recv()
-            if sample is None:
+            stop = commands.next_stop()
+            if stop is None:
                 break
-            self._handle_command("cmd/stop", self._on_stop, sample, tick)
+            self._handle_command("cmd/stop", self._on_stop, stop, tick)
         for _ in range(MAX_COMMANDS_PER_TICK):
-            sample = self._twist_sub.try_recv()
-            if sample is None:
+            twist = commands.next_twist()
+            if twist is None:
                 break
-            self._handle_command("cmd/twist", self._on_twist, sample, tick)
+            self._handle_command("cmd/twist", self._on_twist, twist, tick)
 
     def _handle_command(
         self,
         source: str,
         handler: Callable[[Any, Tick | None], None],
-        sample: Any,
+        received: ReceivedStop | ReceivedTwist,
         tick: Tick | None,
     ) -> None:
         """Run one command's handler. Whatever a client sent, and whatever bug of ours it
         meets, it is rejected alone: it never counts toward ending the loop."""
         try:
-            handler(sample, tick)
+            handler(received, tick)
         except Exception as exc:
             self.events.reject(source, "payload", f"not applied: internal error {exc!r}")
 
-    def _on_stop(self, sample: Any, tick: Tick | None) -> None:
-        payload = sample.payload.to_bytes()
-        try:
-            reason = decode_stop(payload, sample.encoding)
-        except CommandError as exc:
+    def _on_stop(self, stop: ReceivedStop, tick: Tick | None) -> None:
+        reason = stop.reason
+        if stop.refusal is not None:
             # Stopping is the safe reading of a garbled stop: stop, and say it was garbled.
-            self.events.reject("cmd/stop", exc.field, f"{exc.reason}; stopped anyway")
+            refusal = stop.refusal
+            self.events.reject("cmd/stop", refusal.field, f"{refusal.reason}; stopped anyway")
             reason = "malformed stop command"
-        else:
-            if self._recordings.active:
-                self._recordings.offer(self._stop_key, payload, round(self.now_s * 1e9))
+        elif self._recordings.active:
+            self._recordings.offer(self._stop_key, stop.payload, round(self.now_s * 1e9))
         self.stop_motion(f"stop: {reason}" if reason else "stop")
 
-    def _on_twist(self, sample: Any, tick: Tick | None) -> None:
-        cfg = self.safety.config
-        payload = sample.payload.to_bytes()
-        try:
-            target = decode_twist(
-                payload,
-                sample.encoding,
-                cfg.max_linear_speed_m_per_s,
-                cfg.max_angular_speed_rad_per_s,
-                self._default_deadline_s,
-            )
-        except CommandError as exc:
-            self.events.reject("cmd/twist", exc.field, exc.reason)
+    def _on_twist(self, received: ReceivedTwist, tick: Tick | None) -> None:
+        target = received.target
+        if target is None:
+            assert received.refusal is not None
+            self.events.reject("cmd/twist", received.refusal.field, received.refusal.reason)
             return
         ids = {"client": target.client, "seq": target.seq}
         if self._ft_stale:
@@ -609,7 +600,7 @@ class ControlLoop:
             )
             return
         now = tick.state.time_s
-        refusal = self._claim(target.client, sample) or self.watchdog.refusal(
+        refusal = self._claim(target.client, received.sender) or self.watchdog.refusal(
             target.client, target.seq, now
         )
         if refusal is not None:
@@ -627,16 +618,14 @@ class ControlLoop:
         self.watchdog.accept(target.client, target.seq, now, target.deadline_s - max(age_s, 0.0))
         self._latency_stamp_ns = target.stamp_ns
         if self._recordings.active:
-            self._recordings.offer(self._twist_key, payload, round(now * 1e9))
+            self._recordings.offer(self._twist_key, received.payload, round(now * 1e9))
 
-    def _claim(self, client: str, sample: Any) -> tuple[str, str] | None:
+    def _claim(self, client: str, sender: str) -> tuple[str, str] | None:
         """(field, reason) why ``client`` may not move the arm now: the key names another
         certificate (with TLS), or another client holds the command lease; else None, and
         the lease, if ``client`` holds it, is renewed."""
-        if self._identity_in_key:
-            who = str(sample.key_expr).rpartition("/")[2]
-            if client != who:
-                return "client", f"{client!r}, but the key (and so the certificate) names {who}"
+        if self._identity_in_key and client != sender:
+            return "client", f"{client!r}, but the key (and so the certificate) names {sender}"
         try:
             self.lease.command(client)
         except LeaseHeldError as exc:

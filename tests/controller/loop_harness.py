@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import zenoh
 
+from controller.daemon.commands import StreamedCommands
 from controller.daemon.events import EventPublisher
 from controller.daemon.loop import ControlLoop
 from controller.daemon.modes import Mode
@@ -131,18 +132,21 @@ def make_loop(
     states, event_log, wall = Collected(), Collected(), WallClock()
     twists, stops = FakeSubscription(pb.TwistCommand), FakeSubscription(pb.StopCommand)
     loop: ControlLoop
+    monitor = SafetyMonitor(safety)
+    limits = monitor.config
     events = EventPublisher(event_log.put, lambda: loop.now_s)
     loop = ControlLoop(
         arm,
         force_torque,
         lambda: 0.04,
-        SafetyMonitor(safety),
+        monitor,
         events,
         StatePublisher(states),
         WrenchPublisher(Collected()) if force_torque is not None else None,
         Recordings(),
-        twists,
-        stops,
+        StreamedCommands(
+            twists, stops, limits.max_linear_speed_m_per_s, limits.max_angular_speed_rad_per_s, 0.1
+        ),
         ("tether/test/cmd/twist", "tether/test/cmd/stop"),
         paced=False,
         default_deadline_s=0.1,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.daemon import loop as loop_module
+from controller.daemon import commands as commands_module
 from controller.daemon.modes import Mode
 from controller.protocol import tether_pb2 as pb
 from tests.controller.loop_harness import Harness
@@ -39,7 +39,7 @@ def test_a_command_that_meets_a_bug_of_ours_is_rejected_alone(
     def broken(*args: object, **kwargs: object) -> None:
         raise ArithmeticError("a bug in decoding")
 
-    monkeypatch.setattr(loop_module, "decode_twist", broken)
+    monkeypatch.setattr(commands_module, "decode_twist", broken)
     for seq in range(1, BURST + 1):
         sim.twist([0.01, 0, 0, 0, 0, 0], seq=seq)
     _run_ticks(sim, 50)  # returns: it ended because it was asked to, not on the burst

@@ -1,0 +1,28 @@
+"""The loop's ports: the loop loads no wire library, and its event kinds are the protocol's."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from controller.daemon.ports import Kind
+from controller.protocol import tether_pb2 as pb
+
+WIRE_LIBRARIES = ("zenoh", "google", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf")
+
+
+def test_the_loop_imports_no_zenoh_protobuf_or_mcap() -> None:
+    """The loop must be able to run in a process that never loads them."""
+    probe = (
+        "import sys, controller.daemon.loop\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({WIRE_LIBRARIES!r})))"
+    )
+    loaded = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert loaded == "[]"
+
+
+def test_event_kinds_are_the_protocols() -> None:
+    proto = {v.name: v.number for v in pb.Event.Kind.DESCRIPTOR.values}
+    assert {k.name: k.value for k in Kind} == proto
