@@ -130,29 +130,41 @@ class StreamedCommands:
 
     def next_stop(self) -> ReceivedStop | None:
         sample = self._stop_sub.try_recv()
-        if sample is None:
-            return None
-        payload = sample.payload.to_bytes()
-        try:
-            return ReceivedStop(decode_stop(payload, sample.encoding), None, payload)
-        except CommandError as exc:
-            return ReceivedStop("", Refusal(exc.field, exc.reason), payload)
-        except Exception as exc:  # a bug of ours: the command is refused alone
-            return ReceivedStop("", _internal(exc), payload)
+        return None if sample is None else received_stop(sample)
 
     def next_twist(self) -> ReceivedTwist | None:
         sample = self._twist_sub.try_recv()
-        if sample is None:
-            return None
-        payload = sample.payload.to_bytes()
-        sender = str(getattr(sample, "key_expr", "")).rpartition("/")[2]
-        try:
-            target = decode_twist(payload, sample.encoding, *self._limits)
-        except CommandError as exc:
-            return ReceivedTwist(None, Refusal(exc.field, exc.reason), sender, payload)
-        except Exception as exc:  # a bug of ours: the command is refused alone
-            return ReceivedTwist(None, _internal(exc), sender, payload)
-        return ReceivedTwist(target, None, sender, payload)
+        return None if sample is None else received_twist(sample, *self._limits)
+
+
+def received_stop(sample: Any) -> ReceivedStop:
+    """A ``cmd/stop`` zenoh sample, decoded."""
+    payload = sample.payload.to_bytes()
+    try:
+        return ReceivedStop(decode_stop(payload, sample.encoding), None, payload)
+    except CommandError as exc:
+        return ReceivedStop("", Refusal(exc.field, exc.reason), payload)
+    except Exception as exc:  # a bug of ours: the command is refused alone
+        return ReceivedStop("", _internal(exc), payload)
+
+
+def received_twist(
+    sample: Any,
+    max_linear_m_per_s: float,
+    max_angular_rad_per_s: float,
+    default_deadline_s: float = DEFAULT_DEADLINE_S,
+) -> ReceivedTwist:
+    """A ``cmd/twist`` zenoh sample, decoded and checked against the limits."""
+    payload = sample.payload.to_bytes()
+    sender = str(getattr(sample, "key_expr", "")).rpartition("/")[2]
+    limits = (max_linear_m_per_s, max_angular_rad_per_s, default_deadline_s)
+    try:
+        target = decode_twist(payload, sample.encoding, *limits)
+    except CommandError as exc:
+        return ReceivedTwist(None, Refusal(exc.field, exc.reason), sender, payload)
+    except Exception as exc:  # a bug of ours: the command is refused alone
+        return ReceivedTwist(None, _internal(exc), sender, payload)
+    return ReceivedTwist(target, None, sender, payload)
 
 
 def _internal(exc: Exception) -> Refusal:

@@ -2,35 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.daemon.commands import DEFAULT_DEADLINE_S, MAX_DEADLINE_S
+from controller.daemon.devices import DeviceChoice
 from controller.daemon.lease import DEFAULT_LAPSE_S, MAX_LAPSE_S, MIN_LAPSE_S
 from controller.daemon.recording_files import default_record_dir
 from controller.daemon.safety import SafetyConfig
 from controller.protocol.keys import Keys
 from controller.transport import TransportConfig
 
+__all__ = ["DaemonConfig", "DeviceChoice"]
 
-@dataclass(frozen=True)
-class DeviceChoice:
-    """Where the devices come from: every device from one backend by name (``sim``,
-    ``mock``), or a ``robot.toml`` (drivers.config) naming a backend per device.
-
-    Attributes:
-        backend: Registry name used for every device kind (ignored with ``hardware_config``).
-        options: The backend's own options, which its plug-in checks and hands to the
-            devices (``controller.daemon.plugins``; the sim's: scene, pace, seed, camera_hz).
-        hardware_config: Path of a robot.toml.
-        camera: Open the camera.
-    """
-
-    backend: str = "mock"  # `tether controller` picks its own default
-    options: Mapping[str, str | int | float | bool | None] = field(default_factory=dict)
-    hardware_config: Path | None = None
-    camera: bool = True
+#: How the daemon's work is laid out in processes (``DaemonConfig.processes``).
+PROCESSES = ("one", "split")
 
 
 @dataclass(frozen=True)
@@ -50,6 +36,10 @@ class DaemonConfig:
     realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
         how long another thread may keep the interpreter lock when the loop wants it.
+    processes: ``one``: the loop on the daemon's main thread; ``split``: the loop in a
+        process of its own, without zenoh, protobuf or MCAP (``controller.daemon.split``;
+        so far without the gripper, the camera, ``ft/bias``, ``world/reset`` and the
+        backend's own services).
     """
 
     robot: str = "panda"
@@ -64,6 +54,7 @@ class DaemonConfig:
     record_dir: Path = field(default_factory=default_record_dir)
     realtime_priority: int = 0
     switch_interval_s: float = 0.0002
+    processes: str = "one"
 
     def __post_init__(self) -> None:
         Keys(self.robot)  # validates the name
@@ -83,6 +74,8 @@ class DaemonConfig:
             )
         if not 0 <= self.realtime_priority <= 99:
             raise ValueError(f"realtime_priority: {self.realtime_priority} outside [0, 99]")
+        if self.processes not in PROCESSES:
+            raise ValueError(f"processes: {self.processes!r} is not one of {PROCESSES}")
         if not 1e-6 <= self.switch_interval_s <= 0.1:
             raise ValueError(f"switch_interval_s: {self.switch_interval_s} outside [1e-6, 0.1]")
 

@@ -24,6 +24,7 @@ every device in ``[backend]``. The other sections::
     default_deadline_ms = 100.0
     realtime_priority = 0      # SCHED_FIFO priority (0: leave the scheduler alone)
     switch_interval_us = 200.0
+    processes = "one"          # "split": the loop in a process of its own
 
     [control]
     lease_lapse_ms = 500.0     # the command lease lapses this long after its holder's last
@@ -47,7 +48,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Field
 
@@ -98,6 +99,7 @@ class LoopSection(Model):
     default_deadline_ms: Annotated[Finite, limits(1.0, 1000.0, "ms")] | None = None
     realtime_priority: Annotated[Integer, Field(ge=0, le=99)] | None = None
     switch_interval_us: Annotated[Finite, limits(1.0, 100_000.0, "µs")] | None = None
+    processes: Literal["one", "split"] | None = None
 
 
 class ControlSection(Model):
@@ -195,6 +197,7 @@ class Overrides:
     default_deadline_ms: float | None = None
     realtime_priority: int | None = None
     switch_interval_us: float | None = None
+    processes: str | None = None
     record_dir: Path | None = None
     zenoh_config: Path | None = None
     listen: Sequence[str] = ()
@@ -243,6 +246,7 @@ def build_daemon_config(
         "default_deadline_s": None if deadline_ms is None else deadline_ms * 1e-3,
         "realtime_priority": _first(cli.realtime_priority, loop.realtime_priority),
         "switch_interval_s": None if switch_us is None else switch_us * 1e-6,
+        "processes": _first(cli.processes, loop.processes),
         "lease_lapse_s": None if lapse_ms is None else lapse_ms * 1e-3,
         "record_dir": None if recording_dir is None else Path(recording_dir).resolve(),
     }

@@ -27,7 +27,9 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import replace
 from types import FrameType
+from typing import Any
 
 import numpy as np
 import zenoh
@@ -35,13 +37,14 @@ from numpy.typing import NDArray
 
 from controller.daemon.camera import FRAME_ID as CAMERA_FRAME_ID
 from controller.daemon.camera import CameraPublisher
-from controller.daemon.commands import StreamedCommands
+from controller.daemon.commands import StreamedCommands, received_stop, received_twist
 from controller.daemon.config import DaemonConfig
 from controller.daemon.devices import Devices, open_devices
 from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.gripper import GripperService
 from controller.daemon.lease import CommandLease
 from controller.daemon.loop import ControlLoop
+from controller.daemon.loop_process import LoopSettings
 from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.plugins import load_plugin
 from controller.daemon.publishers import (
@@ -57,6 +60,7 @@ from controller.daemon.recording_files import RecordingFolder
 from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services
 from controller.daemon.skills.registry import skill_types
+from controller.daemon.split import LoopProcess
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES
 from controller.protocol.wire import PROTOCOL as VERSION
@@ -68,6 +72,26 @@ log = logging.getLogger(__name__)
 COLLECT_PERIOD_S = 30.0
 #: Ring capacity of the command subscribers: the loop drains them every tick.
 COMMAND_RING = 8
+#: The services of a daemon whose loop runs in a process of its own (``--processes split``):
+#: those whose work on the loop is a request as data (``controller.daemon.loop_requests``).
+SPLIT_SERVICES = frozenset(
+    {
+        "info",
+        "time",
+        "stats",
+        "mode",
+        "stop",
+        "skill/start",
+        "skill/abort",
+        "skill/status",
+        "control/acquire",
+        "control/release",
+        "record/start",
+        "record/stop",
+        "record/status",
+        "record/fetch",
+    }
+)
 
 
 def check_exposure(transport: TransportConfig, real_devices: bool) -> None:
@@ -104,6 +128,10 @@ class Daemon:
         self.camera: CameraPublisher | None = None
         self.clients: set[str] = set()
         self._topics: dict[str, Topic] = {}
+        #: The services offered (None: all, the plug-in's too).
+        self.offered_services: frozenset[str] | None = None
+        self.loop: ControlLoop | LoopProcess
+        self._token: zenoh.LivelinessToken | None = None
         #: (objects freed, seconds taken) of the janitor's recent collections.
         self.collections: deque[tuple[int, float]] = deque(maxlen=16)
         self.started_at = time.time()
@@ -113,6 +141,8 @@ class Daemon:
         """Open everything and take control of the arm. Returns the start-up time [s]."""
         began = time.perf_counter()
         cfg = self.config
+        if cfg.processes == "split":
+            return self._start_split(began)
         try:
             choice = cfg.devices
             self.plugin = load_plugin(choice.backend)
@@ -130,6 +160,103 @@ class Daemon:
             self.close()
             raise
         return time.perf_counter() - began
+
+    def _start_split(self, began: float) -> float:
+        """The loop in a process of its own (``controller.daemon.split``); this process is
+        the daemon's face: zenoh, the publishers, the services and the recordings."""
+        cfg = self.config
+        self.offered_services = SPLIT_SERVICES
+        try:
+            self.plugin = load_plugin(cfg.devices.backend)
+            check_exposure(cfg.transport, self.plugin.real_devices)
+            self.session = cfg.transport.open("daemon")
+            self._closers.append(self.session.close)
+            self._refuse_a_second_daemon()
+            self._wire_split()
+        except BaseException:
+            self.close()
+            raise
+        return time.perf_counter() - began
+
+    def _wire_split(self) -> None:
+        cfg, keys, session = self.config, self.config.keys, self.session
+        self.recordings = Recordings()
+        self.recording_folder = RecordingFolder(cfg.record_dir)
+        self._closers.append(self.recordings.close_all)
+        self.events = EventPublisher(self._topic("events").put, self.device_now_s)
+        identity_in_key = cfg.transport.tls is not None
+        settings = LoopSettings(
+            devices=replace(cfg.devices, camera=False),
+            robot=cfg.robot,
+            safety=cfg.safety,
+            default_deadline_s=cfg.default_deadline_s,
+            lease_lapse_s=cfg.lease_lapse_s,
+            realtime_priority=cfg.realtime_priority,
+            switch_interval_s=cfg.switch_interval_s,
+            identity_in_key=identity_in_key,
+            command_keys=(keys.cmd_twist, keys.cmd_stop),
+        )
+        loop = LoopProcess(settings, self.events)
+        self.loop = loop
+        self._closers.append(loop.close)
+        hello = loop.hello
+        self.described = {
+            "backends": hello.backends,
+            "backend_info": hello.plugin_info,
+            "recording_metadata": hello.recording_metadata,
+            "force_limit": hello.flange_to_sensor is not None,
+        }
+        sensor = hello.flange_to_sensor
+        fixed: dict[str, Callable[[], NDArray[np.float64]]] = {}
+        if sensor is not None:
+            fixed[FT_SENSOR] = lambda: sensor
+        self.frames = FramePublisher(
+            self._topic("tf"), hello.flange_to_ee, fixed, self._topic("robot_description")
+        )
+        loop.attach(
+            StatePublisher(self._topic("state", express=True), cfg.state_decimation, self.frames),
+            WrenchPublisher(self._topic("wrench", express=True), cfg.wrench_decimation)
+            if sensor is not None
+            else None,
+            SkillPublisher(self._topic("skill")),
+        )
+        safety = cfg.safety
+        limits = (
+            safety.max_linear_speed_m_per_s,
+            safety.max_angular_speed_rad_per_s,
+            cfg.default_deadline_s,
+        )
+
+        def on_twist(sample: zenoh.Sample) -> None:
+            received = received_twist(sample, *limits)
+            if received.refusal is not None:
+                self.events.reject("cmd/twist", received.refusal.field, received.refusal.reason)
+                return
+            loop.send_twist(received)
+            if self.recordings.active:
+                self.recordings.offer(keys.cmd_twist, received.payload, self._device_ns())
+
+        def on_stop(sample: zenoh.Sample) -> None:
+            received = received_stop(sample)
+            loop.send_stop(received)
+            if received.refusal is None and self.recordings.active:
+                self.recordings.offer(keys.cmd_stop, received.payload, self._device_ns())
+
+        self._subscribers = [
+            session.declare_subscriber(
+                keys.cmd_twist + ("/*" if identity_in_key else ""), on_twist
+            ),
+            session.declare_subscriber(keys.cmd_stop, on_stop),
+        ]
+        self.services = Services(self, session)
+        self._closers.append(self.services.close)
+        self._clients = session.liveliness().declare_subscriber(
+            f"{keys.prefix}/@alive/client/**", self._on_client, history=True
+        )
+        self._token = session.liveliness().declare_token(keys.alive_daemon)
+
+    def _device_ns(self) -> int:
+        return round(self.device_now_s() * 1e9)
 
     def _refuse_a_second_daemon(self) -> None:
         """Two daemons for one robot would fight over its keys. (Best effort: a peer whose
@@ -211,7 +338,7 @@ class Daemon:
             cfg.safety.max_angular_speed_rad_per_s,
             cfg.default_deadline_s,
         )
-        self.loop = ControlLoop(
+        loop = ControlLoop(
             devices.arm,
             devices.force_torque,
             (lambda: gripper.width_m) if gripper is not None else (lambda: float("nan")),
@@ -229,7 +356,8 @@ class Daemon:
             identity_in_key=identity_in_key,
             skill_pub=SkillPublisher(self._topic("skill")),
         )
-        self.loop.start()
+        self.loop = loop
+        loop.start()
         self.services = Services(self, session)
         self._closers.append(self.services.close)
         if devices.camera is not None:
@@ -245,9 +373,7 @@ class Daemon:
         self._clients = session.liveliness().declare_subscriber(
             f"{keys.prefix}/@alive/client/**", self._on_client, history=True
         )
-        self._token: zenoh.LivelinessToken | None = session.liveliness().declare_token(
-            keys.alive_daemon
-        )
+        self._token = session.liveliness().declare_token(keys.alive_daemon)
 
     def device_now_s(self) -> float:
         """The loop's device clock [s] (0 before the loop exists): every topic's log time."""
@@ -269,6 +395,9 @@ class Daemon:
         previous = {
             sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
         }
+        if isinstance(self.loop, LoopProcess):
+            self._run_split(previous)
+            return
         interval = sys.getswitchinterval()
         gc.collect()
         gc.freeze()
@@ -292,6 +421,31 @@ class Daemon:
             gc.unfreeze()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+
+    def _run_split(self, previous: dict[Any, Any]) -> None:
+        """Wait for a signal, ``stop`` or the loop process' end; the loop process holds and
+        ends control on its own."""
+        loop = self.loop
+        assert isinstance(loop, LoopProcess)
+        hello = loop.hello
+        self.events.publish(
+            Kind.INFO,
+            "daemon",
+            "ready",
+            {
+                "realtime_priority": hello.realtime_priority,
+                "robot": self.config.robot,
+                "processes": "split",
+                "loop_pid": hello.pid,
+            },
+        )
+        try:
+            loop.run()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        if loop.ended and "exit 0" not in loop.ended:
+            raise SystemExit(f"tether controller: {loop.ended}")
 
     def _collect_cycles(self) -> None:
         """Free reference cycles now and then, so that none accumulate with the collector
@@ -344,7 +498,9 @@ class Daemon:
         return {name: topic.count for name, topic in self._topics.items()}
 
     def info(self) -> pb.InfoReply:
-        cfg, keys, devices, loop = self.config, self.config.keys, self.devices, self.loop
+        cfg, keys = self.config, self.config.keys
+        loop = self.loop.describe()
+        described = self.description()
         transport = cfg.transport.describe("daemon")
         safety = cfg.safety.as_dict()
         workspace = safety.pop("workspace")
@@ -354,10 +510,10 @@ class Daemon:
             robot=cfg.robot,
             pid=os.getpid(),
             uptime_s=round(time.time() - self.started_at, 3),
-            backends=devices.backends,
-            mode=loop.mode.value,
+            backends=described["backends"],
+            mode=loop["mode"],
             modes=[m.value for m in REQUESTABLE_MODES],
-            active_skill=loop.runner.active_id,
+            active_skill=loop["active_skill"],
             skills=sorted(skill_types()),
             services=self.services.names,
             topics={name: cls.DESCRIPTOR.full_name for name, cls in TOPIC_TYPES.items()},
@@ -369,7 +525,7 @@ class Daemon:
                 workspace_upper_m=workspace["upper_m"],
                 **safety,  # type: ignore[arg-type]
             ),
-            force_limit_active=devices.force_torque is not None,
+            force_limit_active=described["force_limit"],
             camera_started=self.camera is not None and self.camera.started.is_set(),
             recordings=[pb.RecordingStatus(**r) for r in self.recordings.status()],  # type: ignore[arg-type]
             record_dir=str(self.recording_folder.root),
@@ -381,18 +537,32 @@ class Daemon:
                 multicast_scouting=bool(transport["multicast_scouting"]),
             ),
             threads=sorted(t.name for t in threading.enumerate()),
-            backend_info=self.plugin.info(),
+            backend_info=described["backend_info"],
             backend_options={k: str(v) for k, v in cfg.devices.options.items()},
-            control_holder=loop.lease.holder,
-            lease_lapse_ms=loop.lease.lapse_s * 1e3,
+            control_holder=loop["control_holder"],
+            lease_lapse_ms=loop["lease_lapse_s"] * 1e3,
         )
 
+    def description(self) -> dict[str, Any]:
+        """The devices' backends, the plug-in's info and recording metadata, and whether the
+        force limit sees an F/T sensor."""
+        described = getattr(self, "described", None)
+        if described is not None:  # told by the loop process at its start
+            return dict(described)
+        return {
+            "backends": self.devices.backends,
+            "backend_info": self.plugin.info(),
+            "recording_metadata": self.plugin.recording_metadata(),
+            "force_limit": self.devices.force_torque is not None,
+        }
+
     def recording_metadata(self, client: str) -> dict[str, str]:
+        described = self.description()
         return {
             "robot": self.config.robot,
             "protocol": VERSION,
-            "backends": ",".join(f"{k}={v}" for k, v in self.devices.backends.items()),
-            **self.plugin.recording_metadata(),
+            "backends": ",".join(f"{k}={v}" for k, v in described["backends"].items()),
+            **described["recording_metadata"],
             "started_unix_s": f"{time.time():.6f}",
             "requested_by": client,
         }

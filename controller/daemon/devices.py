@@ -10,11 +10,10 @@ without an F/T sensor the contact-force limit cannot act, and the daemon says so
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from controller.daemon.config import DeviceChoice
-from controller.daemon.config_file import hardware_tables
 from controller.daemon.plugins import DaemonPlugin
 from drivers.arm import Arm
 from drivers.camera import RgbdCamera
@@ -25,6 +24,25 @@ from drivers.gripper import Gripper
 from drivers.registry import backends, create
 
 KINDS = ("arm", "gripper", "force_torque", "camera")
+
+
+@dataclass(frozen=True)
+class DeviceChoice:
+    """Where the devices come from: every device from one backend by name (``sim``,
+    ``mock``), or a ``robot.toml`` (drivers.config) naming a backend per device.
+
+    Attributes:
+        backend: Registry name used for every device kind (ignored with ``hardware_config``).
+        options: The backend's own options, which its plug-in checks and hands to the
+            devices (``controller.daemon.plugins``; the sim's: scene, pace, seed, camera_hz).
+        hardware_config: Path of a robot.toml.
+        camera: Open the camera.
+    """
+
+    backend: str = "mock"  # `tether controller` picks its own default
+    options: Mapping[str, str | int | float | bool | None] = field(default_factory=dict)
+    hardware_config: Path | None = None
+    camera: bool = True
 
 
 @dataclass
@@ -71,6 +89,10 @@ def _construct(
 def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], str | None]:
     """The devices of a daemon file's device tables (a robot.toml, ``drivers.config``)."""
     try:
+        # Read here, not at import: the TOML model belongs to the daemon's configuration,
+        # which the loop process does not load without a robot.toml.
+        from controller.daemon.config_file import hardware_tables  # noqa: PLC0415
+
         config = parse_hardware_config(hardware_tables(path), str(path))
     except ConfigError as exc:
         raise ConfigError(exc.field, exc.reason, path) from None

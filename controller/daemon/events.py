@@ -13,14 +13,12 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from controller.daemon.ports import Kind
+from controller.daemon.ports import Kind, RejectBudget
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import header
 
 __all__ = ["EventPublisher", "Kind"]
-#: Rejection events per source: a burst, refilled at a rate [1/s].
-REJECT_BURST = 20
-REJECT_RATE_PER_S = 10.0
+REJECT_BURST = RejectBudget.BURST
 
 Sink = Callable[[bytes, int], None]
 
@@ -46,8 +44,7 @@ class EventPublisher:
         self._clock = clock
         self._lock = threading.Lock()
         self._seq = 0
-        self._buckets: dict[str, tuple[float, float]] = {}
-        self._suppressed: dict[str, int] = {}
+        self._budget = RejectBudget()
         self.published = 0
 
     def publish(
@@ -77,24 +74,6 @@ class EventPublisher:
         self, source: str, field: str, reason: str, extra: Mapping[str, Any] | None = None
     ) -> None:
         """A REJECTED event for a command or request, within the per-source budget."""
-        allowed, suppressed = self._take_token(source)
-        if not allowed:
-            return
-        details: dict[str, Any] = {"field": field, "reason": reason, **(extra or {})}
-        if suppressed:
-            details["suppressed_since_last"] = suppressed
-        where = f"{field}: " if field else ""
-        self.publish(Kind.REJECTED, source, f"rejected: {where}{reason}", details)
-
-    def _take_token(self, source: str) -> tuple[bool, int]:
-        """(allowed, rejections suppressed since the last allowed one)."""
-        now = time.monotonic()
-        with self._lock:
-            tokens, last = self._buckets.get(source, (float(REJECT_BURST), now))
-            tokens = min(float(REJECT_BURST), tokens + (now - last) * REJECT_RATE_PER_S)
-            if tokens < 1.0:
-                self._buckets[source] = (tokens, now)
-                self._suppressed[source] = self._suppressed.get(source, 0) + 1
-                return False, 0
-            self._buckets[source] = (tokens - 1.0, now)
-            return True, self._suppressed.pop(source, 0)
+        event = self._budget.rejection(source, field, reason, extra)
+        if event is not None:
+            self.publish(Kind.REJECTED, source, *event)

@@ -26,7 +26,7 @@ from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,6 +72,12 @@ MAX_INTERNAL_ERRORS = 20
 #: synchronised clock, or of the client library's offset estimate, is well inside it.
 MAX_CLOCK_AHEAD_S = 0.050
 _ZEROS6 = np.zeros(6)
+
+
+class Prepared(Protocol):
+    """A request with work to do before the loop takes it (``ControlLoop.call``)."""
+
+    def prepare(self) -> Callable[[ControlLoop], Any]: ...
 
 
 class LoopError(RuntimeError):
@@ -152,6 +158,8 @@ class ControlLoop:
         self.lease = lease or CommandLease()
         self._identity_in_key = identity_in_key
         self.runner = SkillRunner()
+        #: (id, client) of the last skill started: who the running skill belongs to.
+        self.skill_owner = ("", "")
         self.mode = Mode.HOLD
         self._controller: Idle | Teach | Hold | TwistFollower | None = None
         self._executor: CommandExecutor | None = None
@@ -285,15 +293,22 @@ class ControlLoop:
         self._timed.sort(key=lambda item: item[0])
 
     def call(
-        self, fn: Callable[[ControlLoop], Any], timeout_s: float = 5.0, urgent: bool = False
+        self,
+        fn: Callable[[ControlLoop], Any] | Prepared,
+        timeout_s: float = 5.0,
+        urgent: bool = False,
     ) -> Any:
         """Run ``fn(loop)`` on the loop thread at the next tick and return its result (or
-        raise its exception). ``urgent`` goes before every waiting request (a stop).
+        raise its exception). ``urgent`` goes before every waiting request (a stop). A
+        request with a ``prepare()`` (``controller.daemon.loop_requests``) has it called
+        first, on this thread: the callable it returns is what the loop runs.
 
         Raises TimeoutError if the loop does not take it within ``timeout_s``: it is then
         withdrawn, so a request that timed out is never carried out later."""
         if not self.running:
             raise LoopError("the control loop is not running")
+        if not callable(fn):  # the request's slow part, here and not on the loop thread
+            fn = fn.prepare()
         future: Future[Any] = Future()
         if urgent:
             self._inbox.appendleft((fn, future))
@@ -312,6 +327,20 @@ class ControlLoop:
         if isinstance(outcome, _Failure):
             raise LoopError(outcome.reason, outcome.field, outcome.origin)
         return outcome
+
+    def schedule(self, time_s: float, action: Callable[[], None]) -> None:
+        """Run ``action()`` on the first tick at or after device time ``time_s``, before
+        that tick publishes (any thread; ``at_time``'s limits)."""
+        self.call(lambda loop: loop.at_time(time_s, lambda _: action()))
+
+    def describe(self) -> dict[str, Any]:
+        """The mode, the running skill, and who holds the command lease, for ``info``."""
+        return {
+            "mode": self.mode.value,
+            "active_skill": self.runner.active_id,
+            "control_holder": self.lease.holder,
+            "lease_lapse_s": self.lease.lapse_s,
+        }
 
     def _drain_inbox(self) -> None:
         for _ in range(MAX_REQUESTS_PER_TICK):
@@ -507,6 +536,8 @@ class ControlLoop:
         return hold.torques(tick)
 
     def _publish(self, tick: Tick) -> None:
+        if self._wrench_pub is not None and self._sample is not None:
+            self._wrench_pub.maybe_publish(self._sample)
         self._state_pub.maybe_publish(
             tick.state,
             tick.ee_twist,
@@ -516,8 +547,6 @@ class ControlLoop:
             self.runner.active_id,
             self.safety.tripped,
         )
-        if self._wrench_pub is not None and self._sample is not None:
-            self._wrench_pub.maybe_publish(self._sample)
         if self._skill_pub is not None:
             self._skill_pub.maybe_publish(tick.state.time_s, self.runner.plan)
 

@@ -11,6 +11,9 @@ implementations (``commands.StreamedCommands``, ``publishers``, ``events.EventPu
 
 from __future__ import annotations
 
+import threading
+import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING, Any, Protocol
@@ -19,8 +22,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
-
     from controller.daemon.skills.registry import SkillPlan
     from drivers.arm import ArmState
     from drivers.force_torque import WrenchSample
@@ -153,3 +154,38 @@ class CommandLog(Protocol):
     def active(self) -> bool: ...
 
     def offer(self, key: str, data: bytes, log_time_ns: int) -> None: ...
+
+
+class RejectBudget:
+    """Rejection events per source: a burst of ``BURST``, refilled at ``RATE_PER_S``. A
+    client flooding garbage must not flood the event stream (nor the loop): past the budget
+    rejections are counted, and the next one that goes out says how many were suppressed.
+    Any thread may call it."""
+
+    BURST = 20
+    RATE_PER_S = 10.0
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._buckets: dict[str, tuple[float, float]] = {}
+        self._suppressed: dict[str, int] = {}
+
+    def rejection(
+        self, source: str, field: str, reason: str, extra: Mapping[str, Any] | None = None
+    ) -> tuple[str, dict[str, Any]] | None:
+        """The (message, details) of a REJECTED event, or None past the budget."""
+        now = time.monotonic()
+        with self._lock:
+            tokens, last = self._buckets.get(source, (float(self.BURST), now))
+            tokens = min(float(self.BURST), tokens + (now - last) * self.RATE_PER_S)
+            if tokens < 1.0:
+                self._buckets[source] = (tokens, now)
+                self._suppressed[source] = self._suppressed.get(source, 0) + 1
+                return None
+            self._buckets[source] = (tokens - 1.0, now)
+            suppressed = self._suppressed.pop(source, 0)
+        details: dict[str, Any] = {"field": field, "reason": reason, **(extra or {})}
+        if suppressed:
+            details["suppressed_since_last"] = suppressed
+        where = f"{field}: " if field else ""
+        return f"rejected: {where}{reason}", details

@@ -31,6 +31,7 @@ from controller.daemon.robot_description import (
     RIGHT_FINGER,
     panda_description,
 )
+from controller.daemon.timing import SKILL_PERIOD_MS, DeviceClockSlots
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
 from controller.streams import matched
@@ -42,6 +43,7 @@ from drivers.panda.shape import FINGER_BASE_M
 from drivers.spatial import quat_xyzw_from_matrix
 
 if TYPE_CHECKING:
+    from controller.daemon.skills.base import LiveState
     from controller.daemon.skills.registry import SkillPlan
 
 
@@ -59,9 +61,6 @@ TF_PERIOD_MS = 10
 #: ``robot_description`` (static) goes out once per this much device time [ms], for viewers
 #: that join late.
 DESCRIPTION_PERIOD_MS = 1000
-#: ``skill`` goes out once per this much device time [ms] while an ECE skill runs: a PFO
-#: trial lasts 100 ms, so each trial's direction is seen.
-SKILL_PERIOD_MS = 50
 
 
 class Output(Protocol):
@@ -114,43 +113,6 @@ class Topic:
 
     def undeclare(self) -> None:
         self._publisher.undeclare()
-
-
-class DeviceClockSlots:
-    """Instants once per ``period_ms`` of device time.
-
-    Slots on the device clock, not on a tick counter, put the published samples on the
-    same instants in every run: a seeded sim episode records the same stamps whenever the
-    daemon started (its tick count before the reset does not matter).
-    """
-
-    def __init__(self, period_ms: int) -> None:
-        self.period_ms = period_ms
-        self._slot: int | None = None  # the device-clock slot last taken
-        self._last_ms: int | None = None  # the device clock at the last tick [ms]
-        self._ticks = 0  # loop ticks since the last slot taken
-
-    def due(self, time_s: float) -> bool:
-        """Called once a tick: whether this tick's device time takes a slot."""
-        self._ticks += 1
-        time_ms = round(time_s * 1000.0)
-        if time_ms == self._last_ms:
-            # The device clock stands still (the arm on its brakes): count loop ticks.
-            if self._ticks < self.period_ms:
-                return False
-        else:
-            self._last_ms = time_ms
-            slot = time_ms // self.period_ms
-            # On the slot boundary; or just after it, when the device skipped that
-            # millisecond and the previous slot was taken. A jump (the first sample, a sim
-            # reset) waits for the next boundary.
-            on_time = time_ms % self.period_ms == 0
-            late = self._slot is not None and slot == self._slot + 1
-            if slot == self._slot or not (on_time or late):
-                return False
-            self._slot = slot
-        self._ticks = 0
-        return True
 
 
 class StatePublisher:
@@ -232,12 +194,15 @@ class SkillPublisher:
         if plan is None or not self._slots.due(time_s) or not self.topic.wanted:
             return
         live = plan.skill.live()
-        if live is None:
-            return
+        if live is not None:
+            self.publish(time_s, plan.id, plan.type_name, live)
+
+    def publish(self, time_s: float, skill_id: str, type_name: str, live: LiveState) -> None:
+        """One ``skill`` message, now (the loop process has taken the slot)."""
         msg = pb.SkillState(
             header=pb.Header(time_s=time_s),
-            id=plan.id,
-            type=plan.type_name,
+            id=skill_id,
+            type=type_name,
             ece=live.ece,
             motion=_vector3(live.motion),
             force=_vector3(live.force),

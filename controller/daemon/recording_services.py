@@ -23,6 +23,7 @@ from controller.daemon.publishers import device_ns
 from controller.daemon.recorder import QueuedRecorder, RecordingSummary
 from controller.daemon.recording_files import MAX_PIECE_BYTES
 from controller.daemon.requests import RequestError, given, integer, text
+from controller.daemon.split import LoopProcess
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES, resolve_topics
 
@@ -68,7 +69,7 @@ class RecordingServices:
 
     def __init__(self, daemon: Daemon) -> None:
         self.daemon = daemon
-        self.loop: ControlLoop = daemon.loop
+        self.loop: ControlLoop | LoopProcess = daemon.loop
 
     def handlers(self) -> dict[str, tuple[Handler, str]]:
         """Service name -> (handler, lane)."""
@@ -164,7 +165,7 @@ class RecordingServices:
         arm on its brakes, say), the stop is withdrawn and the recording goes on."""
         taken: Future[QueuedRecorder] = Future()
 
-        def detach(loop: ControlLoop) -> None:
+        def detach() -> None:
             if not taken.set_running_or_notify_cancel():
                 return  # withdrawn: the request timed out
             try:
@@ -172,7 +173,7 @@ class RecordingServices:
             except ValueError as exc:
                 taken.set_exception(exc)
 
-        self.loop.call(lambda loop: loop.at_time(time_s, detach), LOOP_TIMEOUT_S)
+        self.loop.schedule(time_s, detach)
         try:
             return taken.result(RECORD_STOP_TIMEOUT_S)
         except TimeoutError:

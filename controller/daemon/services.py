@@ -26,16 +26,16 @@ from typing import TYPE_CHECKING, Any
 
 import zenoh
 
+from controller.daemon import loop_requests as on_loop
 from controller.daemon.dispatch import Dispatcher, Handler, Lane, Service
 from controller.daemon.events import Kind
 from controller.daemon.gripper import GripperCommand
-from controller.daemon.lease import LeaseHeldError
 from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import REQUESTABLE_MODES, Mode
 from controller.daemon.recording_services import LOOP_TIMEOUT_S, RecordingServices, status_reply
 from controller.daemon.requests import RequestError, choice, given, integer, number, text
 from controller.daemon.skills.base import SkillSpecError
-from controller.daemon.skills.registry import build_skill
+from controller.daemon.split import LoopProcess
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import vector3
 from controller.protocol.services import SERVICES
@@ -85,12 +85,10 @@ class Services:
 
     def __init__(self, daemon: Daemon, session: zenoh.Session) -> None:
         self.daemon = daemon
-        self.loop: ControlLoop = daemon.loop
+        self.loop: ControlLoop | LoopProcess = daemon.loop
         self.recording = RecordingServices(daemon)
         self._operator_done = threading.Event()
         self._operator_asked = False
-        #: (id, client) of the last skill started: who the running skill belongs to.
-        self._skill_owner = ("", "")
         handlers: dict[str, tuple[Handler, str]] = {
             "info": (self.info, "quick"),
             "time": (self.time, "quick"),
@@ -108,11 +106,13 @@ class Services:
             "control/release": (self.control_release, "quick"),
             **self.recording.handlers(),
         }
+        offered = daemon.offered_services
         services = {
             name: Service(handler, SERVICES[name][0], lane)
             for name, (handler, lane) in handlers.items()
+            if offered is None or name in offered
         }
-        plugin_services = dict(daemon.plugin.services(daemon))
+        plugin_services = dict(daemon.plugin.services(daemon)) if offered is None else {}
         clash = set(plugin_services) & set(services)
         if clash:
             raise ValueError(f"plug-in: services {sorted(clash)} are the daemon's own")
@@ -124,6 +124,12 @@ class Services:
             extra_lanes={"gripper": GRIPPER_LANE},
             identity_in_key=daemon.config.transport.tls is not None,
         )
+
+    def _in_process(self) -> ControlLoop:
+        """The loop itself: the services that use more of it than its requests are offered
+        only with the loop in this process (``Daemon.offered_services``)."""
+        assert isinstance(self.loop, ControlLoop)
+        return self.loop
 
     @property
     def names(self) -> list[str]:
@@ -142,15 +148,17 @@ class Services:
         return pb.TimeReply(wall_ns=time.time_ns(), device_time_s=self.loop.now_s)
 
     def stats(self, request: pb.StatsRequest) -> pb.StatsReply:
-        report = self.loop.timing.report()
+        report: dict[str, Any] = self.loop.call(
+            on_loop.TimingReport(reset=request.reset), LOOP_TIMEOUT_S
+        )
         daemon = self.daemon
         reply = pb.StatsReply(
-            ticks=int(report["ticks"]),  # type: ignore[call-overload]
-            window_s=float(report["window_s"]),  # type: ignore[arg-type]
+            ticks=int(report["ticks"]),
+            window_s=float(report["window_s"]),
             paced=bool(report["paced"]),
-            long_periods=int(report["long_periods"]),  # type: ignore[call-overload]
-            resyncs=int(report["resyncs"]),  # type: ignore[call-overload]
-            overruns=int(report["overruns"]),  # type: ignore[call-overload]
+            long_periods=int(report["long_periods"]),
+            resyncs=int(report["resyncs"]),
+            overruns=int(report["overruns"]),
             recordings=[status_reply(s) for s in daemon.recordings.status()],
             published=daemon.publication_counts(),
             events=daemon.events.published,
@@ -161,33 +169,22 @@ class Services:
         memory = rss_mb()
         reply.rss_mb, reply.peak_rss_mb = memory["rss_mb"], memory["peak_rss_mb"]
         for name in ("period_us", "jitter_us", "work_us", "command_latency_us"):
-            getattr(reply, name).CopyFrom(_percentiles(report[name]))  # type: ignore[arg-type]
+            getattr(reply, name).CopyFrom(_percentiles(report[name]))
         if report["late_fraction"] is not None:
-            reply.late_fraction = float(report["late_fraction"])  # type: ignore[arg-type]
-            reply.late_ticks = int(report["late_ticks"])  # type: ignore[call-overload]
-        if request.reset:
-            self.loop.call(lambda loop: loop.timing.reset(), LOOP_TIMEOUT_S)
+            reply.late_fraction = float(report["late_fraction"])
+            reply.late_ticks = int(report["late_ticks"])
         return reply
 
     # -- motion -------------------------------------------------------------------------------
     def mode(self, request: pb.ModeRequest) -> pb.ModeReply:
-        mode = Mode(choice(request.mode, "mode", [m.value for m in REQUESTABLE_MODES]))
-
-        def switch(loop: ControlLoop) -> dict[str, Any]:
-            loop.lease.command(request.client)
-            return loop.request_mode(mode)
-
-        answer = self.loop.call(switch, LOOP_TIMEOUT_S)
+        mode = choice(request.mode, "mode", [m.value for m in REQUESTABLE_MODES])
+        answer = self.loop.call(on_loop.SwitchMode(request.client, mode), LOOP_TIMEOUT_S)
         return pb.ModeReply(mode=answer["mode"])
 
     def stop(self, request: pb.StopRequest) -> pb.StopReply:
         reason = text(request.reason, "reason", 500)
         who = f" by {request.client}" if request.client else ""
-
-        def stop(loop: ControlLoop) -> str:
-            loop.stop_motion(f"stop{who}" + (f": {reason}" if reason else ""))
-            return loop.mode.value
-
+        stop = on_loop.StopMotion(f"stop{who}" + (f": {reason}" if reason else ""))
         return pb.StopReply(mode=self.loop.call(stop, LOOP_TIMEOUT_S, urgent=True))
 
     def skill_start(self, request: pb.SkillStartRequest) -> pb.SkillStartReply:
@@ -198,21 +195,7 @@ class Services:
         if not isinstance(spec, dict):
             raise RequestError("skill_json", f"expected a JSON object, got {type(spec).__name__}")
         try:
-            plan = build_skill(spec)
-        except SkillSpecError as exc:
-            raise SkillSpecError(f"skill.{exc.field}", exc.reason) from None
-        client = request.client
-
-        def start(loop: ControlLoop) -> dict[str, Any]:
-            loop.lease.command(client)
-            answer: dict[str, Any] = loop.start_skill(plan)
-            skill_id = answer["id"]
-            self._skill_owner = (skill_id, client)
-            loop.lease.hold_while(client, lambda: loop.runner.active_id == skill_id)
-            return answer
-
-        try:
-            answer = self.loop.call(start, LOOP_TIMEOUT_S)
+            answer = self.loop.call(on_loop.StartSkill(spec, request.client), LOOP_TIMEOUT_S)
         except LoopError as exc:
             if exc.origin == "SkillSpecError":  # the skill's own start() refused its params
                 raise SkillSpecError(f"skill.params.{exc.field}", exc.reason) from None
@@ -221,12 +204,12 @@ class Services:
 
     def skill_abort(self, request: pb.SkillAbortRequest) -> pb.SkillRecord:
         skill_id = given(request, "id", None)
-        record = self.loop.call(lambda loop: loop.abort_skill(skill_id), LOOP_TIMEOUT_S)
+        record = self.loop.call(on_loop.AbortSkill(skill_id), LOOP_TIMEOUT_S)
         return skill_record(record)
 
     def skill_status(self, request: pb.SkillStatusRequest) -> pb.SkillRecord:
         skill_id = given(request, "id", None)
-        status = self.loop.call(lambda loop: loop.runner.status(skill_id), LOOP_TIMEOUT_S)
+        status = self.loop.call(on_loop.SkillRecordOf(skill_id), LOOP_TIMEOUT_S)
         if status is None:
             raise RequestError(
                 "id", f"no skill {skill_id!r} ran" if skill_id else "no skill ran yet"
@@ -265,7 +248,7 @@ class Services:
         )
         finished = threading.Event()
         outcome: dict[str, Any] = {}
-        lease = self.loop.lease
+        lease = self._in_process().lease
         lease.command(request.client)
         until = time.monotonic() + command.timeout_s + 5.0
         lease.hold_while(request.client, lambda: not finished.is_set() and time.monotonic() < until)
@@ -292,30 +275,14 @@ class Services:
         """Take the command lease (or renew it). Refused while another client holds it, and
         while another client's motion is under way without it: its live twist stream, or a
         skill it started."""
-        client = request.client
-
-        def acquire(loop: ControlLoop) -> pb.ControlAcquireReply:
-            watchdog = loop.watchdog
-            if watchdog.live(loop.now_s) and watchdog.owner and watchdog.owner != client:
-                raise LeaseHeldError(watchdog.owner, 0.0, "its twist stream is live")
-            skill_id, owner = self._skill_owner
-            running = loop.runner.active_id
-            if running and running == skill_id and owner != client:
-                raise LeaseHeldError(owner, 0.0, f"its skill {skill_id} runs")
-            grant = loop.lease.acquire(client)
-            if running and running == skill_id:
-                loop.lease.hold_while(client, lambda: loop.runner.active_id == skill_id)
-            return pb.ControlAcquireReply(
-                holder=grant.holder, lapse_ms=grant.lapse_s * 1e3, renewed=grant.renewed
-            )
-
-        reply: pb.ControlAcquireReply = self.loop.call(acquire, LOOP_TIMEOUT_S)
-        return reply
+        call = on_loop.AcquireControl(request.client)
+        holder, lapse_s, renewed = self.loop.call(call, LOOP_TIMEOUT_S)
+        return pb.ControlAcquireReply(holder=holder, lapse_ms=lapse_s * 1e3, renewed=renewed)
 
     def control_release(self, request: pb.ControlReleaseRequest) -> pb.ControlReleaseReply:
-        lease = self.loop.lease
-        released = lease.release(request.client)
-        return pb.ControlReleaseReply(released=released, holder=lease.holder)
+        call = on_loop.ReleaseControl(request.client)
+        released, holder = self.loop.call(call, LOOP_TIMEOUT_S)
+        return pb.ControlReleaseReply(released=released, holder=holder)
 
     # -- sensors --------------------------------------------------------------------------------
     def ft_bias(self, request: pb.FtBiasRequest) -> pb.FtBiasReply:
@@ -348,11 +315,12 @@ class Services:
                 how = plugin.reset_world(loop)  # and on the same tick, forget the old world
                 return pb.WorldResetReply(state_seq=loop.resync("world reset"), how=how)
 
-            reply: pb.WorldResetReply = self.loop.call(reset, LOOP_TIMEOUT_S)
+            reply: pb.WorldResetReply = self._in_process().call(reset, LOOP_TIMEOUT_S)
             return reply
         self._operator_done.clear()
         self._operator_asked = True
-        self.loop.call(lambda loop: loop.stop_motion("world reset: waiting for the operator"))
+        loop = self._in_process()
+        loop.call(lambda loop: loop.stop_motion("world reset: waiting for the operator"))
         self.daemon.events.publish(
             Kind.INFO,
             "operator",
@@ -368,7 +336,7 @@ class Services:
                 )
         finally:
             self._operator_asked = False
-        seq = self.loop.call(lambda loop: loop.resync("world reset by the operator"))
+        seq = loop.call(lambda loop: loop.resync("world reset by the operator"))
         return pb.WorldResetReply(state_seq=seq, how="by the operator")
 
     def operator_done(self, request: pb.OperatorDoneRequest) -> pb.OperatorDoneReply:

@@ -169,3 +169,45 @@ class Pacer:
         while time.perf_counter() < self._next:
             pass
         self._next += self.period_s
+
+
+#: ``skill`` goes out once per this much device time [ms] while an ECE skill runs: a PFO
+#: trial lasts 100 ms, so each trial's direction is seen.
+SKILL_PERIOD_MS = 50
+
+
+class DeviceClockSlots:
+    """Instants once per ``period_ms`` of device time.
+
+    Slots on the device clock, not on a tick counter, put the published samples on the
+    same instants in every run: a seeded sim episode records the same stamps whenever the
+    daemon started (its tick count before the reset does not matter).
+    """
+
+    def __init__(self, period_ms: int) -> None:
+        self.period_ms = period_ms
+        self._slot: int | None = None  # the device-clock slot last taken
+        self._last_ms: int | None = None  # the device clock at the last tick [ms]
+        self._ticks = 0  # loop ticks since the last slot taken
+
+    def due(self, time_s: float) -> bool:
+        """Called once a tick: whether this tick's device time takes a slot."""
+        self._ticks += 1
+        time_ms = round(time_s * 1000.0)
+        if time_ms == self._last_ms:
+            # The device clock stands still (the arm on its brakes): count loop ticks.
+            if self._ticks < self.period_ms:
+                return False
+        else:
+            self._last_ms = time_ms
+            slot = time_ms // self.period_ms
+            # On the slot boundary; or just after it, when the device skipped that
+            # millisecond and the previous slot was taken. A jump (the first sample, a sim
+            # reset) waits for the next boundary.
+            on_time = time_ms % self.period_ms == 0
+            late = self._slot is not None and slot == self._slot + 1
+            if slot == self._slot or not (on_time or late):
+                return False
+            self._slot = slot
+        self._ticks = 0
+        return True

@@ -133,6 +133,7 @@ class _SimServices:
     def __init__(self, daemon: Daemon, plugin: SimPlugin) -> None:
         self.daemon = daemon
         self.plugin = plugin
+        assert isinstance(daemon.loop, ControlLoop)  # offered with the loop in process only
         self.loop: ControlLoop = daemon.loop
         self._demo_events_sent = 0
 

@@ -21,7 +21,8 @@ def test_rejections_are_rate_limited_and_report_what_was_suppressed() -> None:
     assert len(sent) == REJECT_BURST
     events.reject("srv/mode", "mode", "bad")  # another source has its own budget
     assert Event.decode(sent[-1]).source == "srv/mode"
-    events._buckets["cmd/twist"] = (5.0, events._buckets["cmd/twist"][1])  # refilled
+    budget = events._budget
+    budget._buckets["cmd/twist"] = (5.0, budget._buckets["cmd/twist"][1])  # refilled
     events.reject("cmd/twist", "twist[0]", "not finite")
     last = Event.decode(sent[-1])
     assert last.kind == "REJECTED" and last.details["suppressed_since_last"] == 30

@@ -77,6 +77,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--realtime-priority", type=int, help="SCHED_FIFO priority of the loop (0: off)"
     )
     parser.add_argument(
+        "--processes",
+        choices=("one", "split"),
+        help="one: the loop on the daemon's main thread (default); split: the loop in a "
+        "process of its own (so far without the gripper, camera and the sim's services)",
+    )
+    parser.add_argument(
         "--switch-interval-us",
         type=float,
         help="interpreter switch interval while the loop runs [µs] (200)",
@@ -102,6 +108,7 @@ def build_config(args: argparse.Namespace) -> DaemonConfig:
         default_deadline_ms=args.deadline_ms,
         realtime_priority=args.realtime_priority,
         switch_interval_us=args.switch_interval_us,
+        processes=args.processes,
         record_dir=args.record_dir,
         zenoh_config=args.zenoh_config,
         listen=args.listen or (),

@@ -1,0 +1,452 @@
+"""The loop process: the devices, the safety layer, the control laws and the skills, ticking
+at 1 kHz in a process that loads no zenoh, protobuf or MCAP (docs/architecture.md,
+"Processes").
+
+The I/O process (``controller.daemon.split``) starts it (``multiprocessing``, spawned) and
+talks to it three ways:
+
+- rings of fixed-size records (``controller.ipc.ring``, ``controller.ipc.records``): a
+  ``STATE`` record out every tick and a ``SKILL`` record while an ECE skill runs; the
+  streamed commands in, decoded and checked by the I/O process (``TWIST``, ``STOP``);
+- a request pipe: requests as data (``controller.daemon.loop_requests``), pickled, run on
+  the loop thread by ``ControlLoop.call`` from a small pool of request threads here; each
+  reply goes back on the same pipe;
+- an event pipe: a ``Hello`` once the loop holds the arm, then every event of the loop.
+
+Everything but the loop thread spends its time blocked in a pipe, outside the interpreter
+lock. When the I/O process goes away (its request pipe ends), the loop stops any motion,
+holds for ``loop.SHUTDOWN_HOLD_TICKS`` and ends control: a real Panda then stands on its
+brakes, the sim arm where it is. Then this process exits.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import math
+import os
+import pickle
+import signal
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from queue import SimpleQueue
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller.daemon.devices import DeviceChoice, open_devices
+from controller.daemon.lease import CommandLease
+from controller.daemon.loop import ControlLoop, LoopError
+from controller.daemon.plugins import load_plugin
+from controller.daemon.ports import (
+    Kind,
+    ReceivedStop,
+    ReceivedTwist,
+    Refusal,
+    RejectBudget,
+    TwistTarget,
+)
+from controller.daemon.safety import SafetyConfig, SafetyMonitor
+from controller.daemon.skills.base import SkillSpecError
+from controller.daemon.skills.registry import SkillPlan
+from controller.daemon.timing import SKILL_PERIOD_MS, DeviceClockSlots
+from controller.ipc import records
+from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
+from controller.ipc.ring import RecordRing
+from drivers.arm import ArmState
+from drivers.force_torque import WrenchSample
+
+log = logging.getLogger(__name__)
+#: Request threads: one may wait out a slow request (a skill's build) while others go on.
+REQUEST_THREADS = 4
+#: The modules the loop process must never load.
+WIRE_MODULES = ("zenoh", "google", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf")
+_MODE_CODES = {mode: code for code, mode in enumerate(MODES)}
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """What the loop process is started with (picklable, and free of the wire's types).
+
+    Attributes:
+        devices: Where the devices come from (the camera is the I/O side's business).
+        robot: The robot's name.
+        safety: The safety layer's limits.
+        default_deadline_s: How long a requested twist mode waits for a first twist [s].
+        lease_lapse_s: The command lease's lapse [s].
+        realtime_priority: SCHED_FIFO priority of the loop thread (0: none).
+        switch_interval_s: The interpreter's switch interval while the loop runs [s].
+        identity_in_key: Twists name their sender in the key (mutual TLS).
+        command_keys: (twist key, stop key), as the events name them.
+        rings: Ring name by role: ``state``, ``skill``, ``twist``, ``stop``.
+    """
+
+    devices: DeviceChoice
+    robot: str
+    safety: SafetyConfig
+    default_deadline_s: float
+    lease_lapse_s: float
+    realtime_priority: int
+    switch_interval_s: float
+    identity_in_key: bool
+    command_keys: tuple[str, str]
+    rings: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Hello:
+    """The loop process' first word: it holds the arm, and this is what it opened."""
+
+    pid: int
+    backends: dict[str, str]
+    flange_to_ee: NDArray[np.float64]
+    flange_to_sensor: NDArray[np.float64] | None
+    real_time: bool
+    paced_by_caller: bool
+    plugin_info: dict[str, str]
+    recording_metadata: dict[str, str]
+    realtime_priority: int
+    wire_modules: list[str]
+
+
+# -- the loop's outputs ----------------------------------------------------------------------
+class RingState:
+    """``ports.StateOutput`` into the ``STATE`` ring: one record a tick, filled in place
+    (nothing allocated but where the skill or the errors change). The F/T sample rides in the
+    same record (``RingWrench``)."""
+
+    def __init__(self, ring: RecordRing, tick_fd: int) -> None:
+        self._ring = ring
+        self._tick_fd = tick_fd
+        self._record = np.zeros((), records.STATE)
+        self._skill = ""
+        self._errors: tuple[str, ...] = ()
+        self.sample: WrenchSample | None = None
+
+    @property
+    def last_seq(self) -> int:
+        """Records written: the index of the first record that shows a later state."""
+        return self._ring.written
+
+    def maybe_publish(
+        self,
+        state: ArmState,
+        ee_twist: NDArray[np.float64],
+        wrench_base: NDArray[np.float64],
+        gripper_width_m: float,
+        mode: str,
+        active_skill: str,
+        errors: tuple[str, ...],
+    ) -> None:
+        r = self._record
+        r["time_s"] = state.time_s
+        r["q"] = state.q
+        r["dq"] = state.dq
+        r["tau_j"] = state.tau_j
+        r["tau_ext"] = state.tau_ext
+        r["ee_pose"] = state.ee_pose
+        r["ee_twist"] = ee_twist
+        r["wrench_base"] = wrench_base
+        r["gripper_width_m"] = gripper_width_m
+        r["mode"] = _MODE_CODES[mode]
+        if active_skill != self._skill:
+            self._skill = active_skill
+            r["active_skill"] = put_text(active_skill, 64)
+        every = state.errors + errors if state.errors else errors
+        if every != self._errors:
+            self._errors = every
+            r["errors"] = put_text("\n".join(every), 512)
+        sample = self.sample
+        if sample is None:
+            r["ft_valid"] = 0
+        else:
+            r["ft_valid"] = 1
+            r["ft_sequence"] = sample.sequence
+            r["ft_time_s"] = sample.time_s
+            r["ft_force_n"] = sample.force_n
+            r["ft_torque_nm"] = sample.torque_nm
+        self._ring.write(r)
+        os.eventfd_write(self._tick_fd, 1)  # wakes the I/O process' publisher
+
+
+class RingWrench:
+    """``ports.WrenchOutput``: hands each sample to the state record (the loop publishes the
+    wrench before the state)."""
+
+    def __init__(self, state: RingState) -> None:
+        self._state = state
+
+    def maybe_publish(self, sample: WrenchSample) -> None:
+        self._state.sample = sample
+
+
+class RingSkill:
+    """``ports.SkillOutput`` into the ``SKILL`` ring, once per ``SKILL_PERIOD_MS``."""
+
+    def __init__(self, ring: RecordRing) -> None:
+        self._ring = ring
+        self._record = np.zeros((), records.SKILL)
+        self._slots = DeviceClockSlots(SKILL_PERIOD_MS)
+
+    def maybe_publish(self, time_s: float, plan: SkillPlan | None) -> None:
+        if plan is None or not self._slots.due(time_s):
+            return
+        live = plan.skill.live()
+        if live is None:
+            return
+        r = self._record
+        particles = np.asarray(live.particles, dtype=np.float32).ravel()[: MAX_PARTICLES * 3]
+        r["time_s"] = time_s
+        r["id"] = put_text(plan.id, 64)
+        r["type"] = put_text(plan.type_name, 64)
+        r["ece"] = live.ece
+        r["motion"] = live.motion
+        r["force"] = live.force
+        r["direction"] = live.direction
+        r["trials"] = live.trials
+        r["particle_values"] = particles.size
+        r["particles"][: particles.size] = particles
+        self._ring.write(r)
+
+
+class PipeEvents:
+    """``ports.EventOutput``: events queued for the forwarder thread, which sends them to the
+    I/O process (the loop never waits on a pipe). Rejections keep the same budget here as
+    there, so a flood of refused twists costs the loop no pipe traffic."""
+
+    def __init__(self, clock: Any) -> None:
+        self.queue: SimpleQueue[tuple[str, Any] | None] = SimpleQueue()
+        self._clock = clock
+        self._budget = RejectBudget()
+
+    def publish(
+        self,
+        kind: int,
+        source: str,
+        message: str,
+        details: Any = None,
+        time_s: float | None = None,
+    ) -> None:
+        when = self._clock() if time_s is None else time_s
+        self.queue.put(("event", (int(kind), source, message, dict(details or {}), when)))
+
+    def reject(self, source: str, field: str, reason: str, extra: Any = None) -> None:
+        event = self._budget.rejection(source, field, reason, extra)
+        if event is not None:
+            self.publish(Kind.REJECTED, source, *event)
+
+
+class NoCommandLog:
+    """``ports.CommandLog`` of the loop process: the I/O process records the commands as
+    it takes them off zenoh."""
+
+    active = False
+
+    def offer(self, key: str, data: bytes, log_time_ns: int) -> None:  # pragma: no cover
+        return None
+
+
+class RingCommands:
+    """``ports.CommandSource`` over the ``TWIST`` and ``STOP`` rings."""
+
+    def __init__(self, twists: RecordRing, stops: RecordRing) -> None:
+        self._twists = twists.reader()
+        self._stops = stops.reader()
+        self._buffer = np.zeros(1, records.COMMAND)
+
+    def next_stop(self) -> ReceivedStop | None:
+        if self._stops.read(self._buffer).count == 0:
+            return None
+        r = self._buffer[0]
+        text = get_text(r["text"])
+        if r["refused"]:
+            return ReceivedStop("", Refusal(get_text(r["field"]), text), b"")
+        return ReceivedStop(text, None, b"")
+
+    def next_twist(self) -> ReceivedTwist | None:
+        if self._twists.read(self._buffer).count == 0:
+            return None
+        r = self._buffer[0]
+        target = TwistTarget(
+            get_text(r["client"]),
+            int(r["seq"]),
+            np.array(r["twist"], dtype=np.float64),
+            float(r["deadline_s"]),
+            int(r["stamp_ns"]),
+        )
+        return ReceivedTwist(target, None, get_text(r["sender"]), b"")
+
+
+# -- the process ---------------------------------------------------------------------------------
+def _forward_events(queue: SimpleQueue[tuple[str, Any] | None], conn: Connection) -> None:
+    while (item := queue.get()) is not None:
+        try:
+            conn.send(item)
+        except (BrokenPipeError, OSError):
+            return
+
+
+def _answer(loop: ControlLoop, conn: Connection, lock: threading.Lock, message: Any) -> None:
+    """Run one request and send its reply: (id, True, value) or (id, False, failure), the
+    failure as plain data (origin, reason, field, stage)."""
+    request_id, payload, timeout_s, urgent = message
+    stage = "prepare"
+    try:
+        request = pickle.loads(payload)
+        if not callable(request):
+            request = request.prepare()  # here, off the loop thread
+        stage = "loop"
+        reply: tuple[Any, ...] = (request_id, True, loop.call(request, timeout_s, urgent))
+    except LoopError as exc:
+        reply = (request_id, False, (exc.origin, exc.reason, exc.field, stage))
+    except SkillSpecError as exc:
+        reply = (request_id, False, ("SkillSpecError", exc.reason, exc.field, stage))
+    except TimeoutError as exc:
+        reply = (request_id, False, ("TimeoutError", str(exc), "", stage))
+    except Exception as exc:  # a request that cannot be unpickled or prepared
+        reply = (request_id, False, (type(exc).__name__, repr(exc), "", stage))
+    with lock:
+        try:
+            conn.send(reply)
+        except (BrokenPipeError, OSError):
+            pass
+
+
+def _serve_requests(loop: ControlLoop, conn: Connection) -> None:
+    """Take requests until the I/O process hangs up; then ask the loop to end."""
+    lock = threading.Lock()
+    with ThreadPoolExecutor(REQUEST_THREADS, thread_name_prefix="request") as pool:
+        while True:
+            try:
+                message = conn.recv()
+            except (EOFError, OSError):
+                break
+            if message is None:
+                break
+            pool.submit(_answer, loop, conn, lock, message)
+    loop.request_stop()
+
+
+def _raise_priority(priority: int) -> int:
+    if priority <= 0:
+        return 0
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as exc:
+        log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
+        return 0
+    return priority
+
+
+def main(settings: LoopSettings, requests: Connection, events: Connection, tick_fd: int) -> None:
+    """The loop process' body: open the devices, hold the arm, tick until told to end.
+    ``tick_fd``: an eventfd written after each state record."""
+    # The I/O process decides when to stop: a Ctrl-C in the terminal reaches the whole
+    # process group, and the loop must hold through the I/O side's shutdown, not race it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    rings = {role: RecordRing.attach(name, _DTYPES[role]) for role, name in settings.rings.items()}
+    loop: ControlLoop
+    outputs = PipeEvents(lambda: loop.now_s)
+    forwarder = threading.Thread(
+        target=_forward_events, args=(outputs.queue, events), name="events", daemon=True
+    )
+    forwarder.start()
+    devices = None
+    started = False
+    try:
+        plugin = load_plugin(settings.devices.backend)
+        devices = open_devices(settings.devices, settings.robot, plugin)
+        if settings.devices.hardware_config is not None:
+            plugin = load_plugin(devices.backends["arm"])
+        plugin.attach(devices)
+        state = RingState(rings["state"], tick_fd)
+        loop = ControlLoop(
+            devices.arm,
+            devices.force_torque,
+            lambda: math.nan,
+            SafetyMonitor(settings.safety),
+            outputs,
+            state,
+            RingWrench(state) if devices.force_torque is not None else None,
+            NoCommandLog(),
+            RingCommands(rings["twist"], rings["stop"]),
+            settings.command_keys,
+            paced=devices.arm.real_time,
+            default_deadline_s=settings.default_deadline_s,
+            self_paced=devices.arm.paced_by_caller,
+            lease=CommandLease(settings.lease_lapse_s),
+            identity_in_key=settings.identity_in_key,
+            skill_pub=RingSkill(rings["skill"]),
+        )
+        loop.start()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        sys.setswitchinterval(settings.switch_interval_s)
+        granted = _raise_priority(settings.realtime_priority)
+        sensor = devices.force_torque
+        hello = Hello(
+            os.getpid(),
+            devices.backends,
+            devices.arm.flange_to_ee.copy(),
+            None if sensor is None else sensor.flange_to_sensor.copy(),
+            devices.arm.real_time,
+            devices.arm.paced_by_caller,
+            plugin.info(),
+            plugin.recording_metadata(),
+            granted,
+            sorted({m.split(".")[0] for m in sys.modules} & set(WIRE_MODULES)),
+        )
+        outputs.queue.put(("hello", hello))
+        started = True
+        threading.Thread(
+            target=_serve_requests, args=(loop, requests), name="requests", daemon=True
+        ).start()
+        loop.run()
+    except BaseException as exc:
+        if not started:
+            outputs.queue.put(("failed", f"{type(exc).__name__}: {exc}"))
+        raise
+    finally:
+        if devices is not None:
+            devices.close()
+        outputs.queue.put(None)
+        forwarder.join(2.0)
+        for ring in rings.values():
+            try:
+                ring.close()
+            except BufferError:  # a reader's view is still alive: the exit frees it
+                pass
+
+
+_DTYPES = {
+    "state": records.STATE,
+    "skill": records.SKILL,
+    "twist": records.COMMAND,
+    "stop": records.COMMAND,
+}
+
+
+def _entry(argv: list[str]) -> None:
+    """``python -m controller.daemon.loop_process REQUESTS EVENTS TICK``: three inherited
+    file descriptors (two sockets, an eventfd); the settings come first on REQUESTS."""
+    # This file runs as __main__; what is pickled (the settings, the Hello) must be the
+    # classes of the module by its name, as the I/O process knows them.
+    from controller.daemon import loop_process as module  # noqa: PLC0415
+
+    requests_fd, events_fd, tick_fd = (int(a) for a in argv)
+    requests, events = Connection(requests_fd), Connection(events_fd)
+    settings = pickle.loads(requests.recv())
+    if not isinstance(settings, module.LoopSettings):
+        raise SystemExit("the loop process: its first message must be its LoopSettings")
+    logging.basicConfig(level=logging.INFO, format="tether loop: %(message)s")
+    module.main(settings, requests, events, tick_fd)
+
+
+if __name__ == "__main__":
+    _entry(sys.argv[1:])

@@ -1,0 +1,401 @@
+"""The I/O process' side of the loop process (``tether controller --processes split``;
+docs/architecture.md, "Processes").
+
+``LoopProcess`` starts ``controller.daemon.loop_process`` as a child (``python -m``, so
+nothing of this process' imports comes along), hands it its settings, and stands in for
+the ``ControlLoop`` the services and recordings talk to: ``call`` sends a request (data,
+``controller.daemon.loop_requests``) and waits for the reply, ``schedule`` runs an action
+on the first state record at or after a device time, and ``now_s`` and ``mode`` come from
+the newest state record. Two threads of this process carry the rest:
+
+- ``loop-state``: woken by an eventfd the loop writes each tick, it reads the ``STATE`` and
+  ``SKILL`` rings and publishes ``state``, ``tf``, ``wrench`` and ``skill`` from them;
+- ``loop-events``: the loop's events, published as they come.
+
+The streamed commands are decoded here, in zenoh's callback threads
+(``commands.StreamedCommands``), and written to the ``TWIST`` and ``STOP`` rings; a twist
+that does not decode is rejected here and never reaches the loop. Commands are recorded as
+they are taken off zenoh (in one process, as the loop accepts them).
+
+If the loop process dies, a ``SAFETY_STOP`` event names how it ended, every waiting
+request fails, and the daemon exits: it does not restart the loop, which would take
+control of the arm anew with no one watching (a supervisor such as systemd may restart the
+whole daemon). If this process dies, the loop process sees its pipe end, holds the arm and
+ends control (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import pickle
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from controller.daemon.events import EventPublisher, Kind
+from controller.daemon.loop import MAX_TIMED, LoopError
+from controller.daemon.loop_process import Hello, LoopSettings
+from controller.daemon.loop_requests import Describe
+from controller.daemon.modes import Mode
+from controller.daemon.ports import ReceivedStop, ReceivedTwist
+from controller.daemon.publishers import SkillPublisher, StatePublisher, WrenchPublisher
+from controller.daemon.skills.base import LiveState, SkillSpecError
+from controller.ipc import records
+from controller.ipc.records import MODES, get_text, put_text
+from controller.ipc.ring import RecordRing
+from drivers.arm import ArmState
+from drivers.force_torque import WrenchSample
+
+log = logging.getLogger(__name__)
+#: Records per ring: 1 s of state, and more commands than a tick drains.
+STATE_RING, SKILL_RING, COMMAND_RING = 1024, 64, 64
+#: How long the loop process may take to open its devices and hold the arm [s] (the sim
+#: compiles its kernels on a fresh checkout).
+START_TIMEOUT_S = 120.0
+#: What a request's reply may take beyond the loop's own timeout [s].
+REPLY_MARGIN_S = 2.0
+#: How long the loop process gets to hold and end control after it is asked to [s].
+STOP_TIMEOUT_S = 5.0
+
+
+class LoopProcessError(RuntimeError):
+    """The loop process did not start, or ended."""
+
+
+class LoopProcess:
+    """Args:
+    settings: The loop process' settings (its ``rings`` are filled in here).
+    events: Where the loop's events go.
+    """
+
+    def __init__(self, settings: LoopSettings, events: EventPublisher) -> None:
+        self._events = events
+        self.stopping = threading.Event()
+        self.now_s = 0.0
+        self.mode = Mode.HOLD
+        self.active_skill = ""
+        self._rings = {
+            "state": RecordRing.create(records.STATE, STATE_RING),
+            "skill": RecordRing.create(records.SKILL, SKILL_RING),
+            "twist": RecordRing.create(records.COMMAND, COMMAND_RING),
+            "stop": RecordRing.create(records.COMMAND, COMMAND_RING),
+        }
+        self._command_locks = {"twist": threading.Lock(), "stop": threading.Lock()}
+        self._command = {
+            "twist": np.zeros((), records.COMMAND),
+            "stop": np.zeros((), records.COMMAND),
+        }
+        self._pending: dict[int, Future[Any]] = {}
+        self._ids = itertools.count(1)
+        self._send_lock = threading.Lock()
+        self._timed: list[tuple[float, Callable[[], None]]] = []
+        self._timed_lock = threading.Lock()
+        self.state_pub: StatePublisher | None = None
+        self.wrench_pub: WrenchPublisher | None = None
+        self.skill_pub: SkillPublisher | None = None
+        self.ended = ""
+        settings = LoopSettings(
+            **{**settings.__dict__, "rings": {k: r.name for k, r in self._rings.items()}}
+        )
+        try:
+            self._start(settings)
+        except BaseException:
+            self._release_rings()
+            raise
+
+    # -- start-up ------------------------------------------------------------------------------
+    def _start(self, settings: LoopSettings) -> None:
+        ours, theirs = socket.socketpair()
+        events_ours, events_theirs = socket.socketpair()
+        self._tick_fd = os.eventfd(0, os.EFD_CLOEXEC)
+        fds = (theirs.fileno(), events_theirs.fileno(), self._tick_fd)
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "controller.daemon.loop_process", *map(str, fds)],
+            pass_fds=fds,
+            # Its own process group: a Ctrl-C in the terminal is this process' to handle,
+            # and the loop holds through it.
+            start_new_session=True,
+        )
+        theirs.close()
+        events_theirs.close()
+        self._conn = Connection(ours.detach())
+        self._event_conn = Connection(events_ours.detach())
+        self._conn.send(pickle.dumps(settings))
+        hello = self._await_hello()
+        self.hello = hello
+        threading.Thread(target=self._receive_replies, name="loop-replies", daemon=True).start()
+        threading.Thread(target=self._receive_events, name="loop-events", daemon=True).start()
+        threading.Thread(target=self._watch, name="loop-watch", daemon=True).start()
+
+    def _await_hello(self) -> Hello:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline:
+            if self._event_conn.poll(0.1):
+                try:
+                    kind, value = self._event_conn.recv()
+                except EOFError:
+                    break
+                if kind == "hello":
+                    assert isinstance(value, Hello)
+                    return value
+                if kind == "failed":
+                    self._reap()
+                    raise LoopProcessError(f"the loop process did not start: {value}")
+                if kind == "event":
+                    self._publish_event(value)
+            elif self.process.poll() is not None:
+                break
+        self._reap()
+        raise LoopProcessError(
+            f"the loop process did not start (exit status {self.process.returncode})"
+        )
+
+    def attach(
+        self,
+        state: StatePublisher,
+        wrench: WrenchPublisher | None,
+        skill: SkillPublisher,
+    ) -> None:
+        """Publish from the rings from now on."""
+        self.state_pub, self.wrench_pub, self.skill_pub = state, wrench, skill
+        threading.Thread(target=self._pump, name="loop-state", daemon=True).start()
+
+    # -- what the services use of a ControlLoop ------------------------------------------------
+    @property
+    def running(self) -> bool:
+        return not self.ended
+
+    def call(self, request: Any, timeout_s: float = 5.0, urgent: bool = False) -> Any:
+        """Run ``request`` on the loop thread and return its result, as
+        ``ControlLoop.call`` does. Raises LoopError, TimeoutError or SkillSpecError."""
+        if self.ended:
+            raise LoopError(f"the control loop is not running ({self.ended})")
+        request_id = next(self._ids)
+        future: Future[Any] = Future()
+        self._pending[request_id] = future
+        try:
+            with self._send_lock:
+                self._conn.send((request_id, pickle.dumps(request), timeout_s, urgent))
+            ok, value = future.result(timeout_s + REPLY_MARGIN_S)
+        except (BrokenPipeError, OSError):
+            raise LoopError("the loop process is gone") from None
+        except TimeoutError:
+            raise TimeoutError(
+                f"the loop process did not answer within {timeout_s + REPLY_MARGIN_S:g} s"
+            ) from None
+        finally:
+            self._pending.pop(request_id, None)
+        if ok:
+            return value
+        origin, reason, field, stage = value
+        if origin == "TimeoutError":
+            raise TimeoutError(reason)
+        if origin == "SkillSpecError" and stage == "prepare":
+            raise SkillSpecError(field, reason)
+        raise LoopError(reason, field, origin)
+
+    def schedule(self, time_s: float, action: Callable[[], None]) -> None:
+        """Run ``action()`` before the first state record at or after device time
+        ``time_s`` is published."""
+        with self._timed_lock:
+            if len(self._timed) >= MAX_TIMED:
+                raise LoopError(f"{MAX_TIMED} actions already wait for a device time", "at_time_s")
+            self._timed.append((time_s, action))
+            self._timed.sort(key=lambda item: item[0])
+
+    def describe(self) -> dict[str, Any]:
+        described: dict[str, Any] = self.call(Describe())
+        return described
+
+    def request_stop(self) -> None:
+        self.stopping.set()
+
+    def run(self) -> None:
+        """Wait until asked to stop or until the loop process ends; then have it hold and
+        end control, and wait for it."""
+        while not self.stopping.wait(0.1):
+            pass
+        self.close()
+
+    def close(self) -> None:
+        self.stopping.set()
+        if self.process.poll() is None:
+            try:
+                with self._send_lock:
+                    self._conn.send(None)
+            except OSError:
+                pass
+            try:
+                self.process.wait(STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                log.warning("the loop process did not end in %g s; killing it", STOP_TIMEOUT_S)
+                self.process.kill()
+                self.process.wait()
+        self._release_rings()
+
+    def _release_rings(self) -> None:
+        for ring in self._rings.values():
+            try:
+                ring.unlink()
+                ring.close()
+            except (BufferError, FileNotFoundError):
+                pass
+
+    def _reap(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.wait()
+
+    # -- the streamed commands -----------------------------------------------------------------
+    def send_twist(self, received: ReceivedTwist) -> None:
+        """A decoded twist to the loop (zenoh's callback thread)."""
+        target = received.target
+        assert target is not None
+        with self._command_locks["twist"]:
+            r = self._command["twist"]
+            r["kind"] = records.TWIST
+            r["client"] = put_text(target.client, 96)
+            r["sender"] = put_text(received.sender, 96)
+            r["seq"] = target.seq
+            r["stamp_ns"] = target.stamp_ns
+            r["deadline_s"] = target.deadline_s
+            r["twist"] = target.twist
+            self._rings["twist"].write(r)
+
+    def send_stop(self, received: ReceivedStop) -> None:
+        with self._command_locks["stop"]:
+            r = self._command["stop"]
+            r["kind"] = records.STOP
+            refusal = received.refusal
+            r["refused"] = refusal is not None
+            r["field"] = put_text("" if refusal is None else refusal.field, 64)
+            text = received.reason if refusal is None else refusal.reason
+            r["text"] = put_text(text, records.COMMAND["text"].itemsize)
+            self._rings["stop"].write(r)
+
+    # -- threads -------------------------------------------------------------------------------
+    def _receive_replies(self) -> None:
+        while True:
+            try:
+                request_id, ok, value = self._conn.recv()
+            except (EOFError, OSError):
+                return
+            future = self._pending.get(request_id)
+            if future is not None and not future.done():
+                future.set_result((ok, value))
+
+    def _receive_events(self) -> None:
+        while True:
+            try:
+                kind, value = self._event_conn.recv()
+            except (EOFError, OSError):
+                return
+            if kind == "event":
+                self._publish_event(value)
+
+    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float]) -> None:
+        kind, source, message, details, time_s = value
+        self._events.publish(kind, source, message, details, time_s=time_s)
+
+    def _watch(self) -> None:
+        """Wait for the loop process to end; if nobody asked it to, say so and stop."""
+        status = self.process.wait()
+        how = f"killed by {signal.Signals(-status).name}" if status < 0 else f"exit {status}"
+        self.ended = f"the loop process ended ({how})"
+        for future in list(self._pending.values()):
+            if not future.done():
+                future.set_result((False, ("LoopError", self.ended, "", "loop")))
+        if not self.stopping.is_set():
+            self._events.publish(
+                Kind.SAFETY_STOP,
+                "daemon",
+                f"{self.ended}: the arm's controller is gone, and the daemon exits",
+                {"condition": "process_died", "process": "loop", "status": status},
+                time_s=self.now_s,
+            )
+            log.error("%s; shutting down", self.ended)
+            self.stopping.set()
+
+    def _pump(self) -> None:
+        """Publish every state record, and the skill records, as they come."""
+        state_reader = self._rings["state"].reader()
+        skill_reader = self._rings["skill"].reader()
+        states = np.zeros(64, records.STATE)
+        skills = np.zeros(8, records.SKILL)
+        last_ft = -1
+        while not self.stopping.is_set():
+            try:
+                os.read(self._tick_fd, 8)  # the loop's tick (or several): records to read
+            except OSError:
+                return
+            while (count := skill_reader.read(skills).count) > 0:
+                self._publish_skills(skills[:count])
+            while (count := state_reader.read(states).count) > 0:
+                for k in range(count):
+                    last_ft = self._publish_state(states[k], last_ft)
+
+    def _publish_state(self, r: np.void, last_ft: int) -> int:
+        time_s = float(r["time_s"])
+        self.now_s = time_s
+        self.mode = Mode(MODES[int(r["mode"])])
+        self.active_skill = get_text(r["active_skill"])
+        while self._timed and time_s >= self._timed[0][0]:
+            with self._timed_lock:
+                _, action = self._timed.pop(0)
+            action()
+        if self.wrench_pub is not None and r["ft_valid"] and int(r["ft_sequence"]) != last_ft:
+            last_ft = int(r["ft_sequence"])
+            self.wrench_pub.maybe_publish(
+                WrenchSample(
+                    float(r["ft_time_s"]),
+                    last_ft,
+                    np.array(r["ft_force_n"]),
+                    np.array(r["ft_torque_nm"]),
+                )
+            )
+        assert self.state_pub is not None
+        state = ArmState(
+            time_s,
+            np.array(r["q"]),
+            np.array(r["dq"]),
+            np.array(r["tau_j"]),
+            np.zeros(7),
+            np.array(r["tau_ext"]),
+            np.array(r["ee_pose"]),
+        )
+        errors = get_text(r["errors"])
+        self.state_pub.maybe_publish(
+            state,
+            np.array(r["ee_twist"]),
+            np.array(r["wrench_base"]),
+            float(r["gripper_width_m"]),
+            self.mode.value,
+            self.active_skill,
+            tuple(errors.split("\n")) if errors else (),
+        )
+        return last_ft
+
+    def _publish_skills(self, skills: np.ndarray) -> None:
+        assert self.skill_pub is not None
+        for r in skills:
+            n = int(r["particle_values"])
+            live = LiveState(
+                int(r["ece"]),
+                np.array(r["motion"]),
+                np.array(r["force"]),
+                np.array(r["direction"]),
+                np.array(r["particles"][:n], dtype=np.float64).reshape(-1, 3),
+                int(r["trials"]),
+            )
+            self.skill_pub.publish(float(r["time_s"]), get_text(r["id"]), get_text(r["type"]), live)

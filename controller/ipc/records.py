@@ -1,0 +1,89 @@
+"""The fixed-size records the loop process and the I/O process exchange through
+``controller.ipc.ring`` (docs/architecture.md, "Processes").
+
+- ``STATE``: one per tick, written by the loop: what ``state``, ``wrench`` and ``tf`` are
+  published from, plus the loop's mode and skill, so the I/O process answers ``info`` and
+  ``time`` without asking the loop.
+- ``SKILL``: an ECE skill's live state (``skill``), at most once per tick.
+- ``COMMAND``: a streamed command decoded and checked by the I/O process (``cmd/twist``,
+  ``cmd/stop``), read by the loop.
+
+Strings are UTF-8 in fixed byte fields, cut at a character boundary where too long.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: The loop's modes, in the order of their codes in ``STATE["mode"]``.
+MODES = ("idle", "hold", "teach", "twist", "skill", "stopped")
+#: The most PFO particles a ``SKILL`` record carries (a skill's filter keeps 100).
+MAX_PARTICLES = 256
+
+STATE = np.dtype(
+    [
+        ("time_s", "<f8"),
+        ("q", "<f8", (7,)),
+        ("dq", "<f8", (7,)),
+        ("tau_j", "<f8", (7,)),
+        ("tau_ext", "<f8", (7,)),
+        ("ee_pose", "<f8", (4, 4)),
+        ("ee_twist", "<f8", (6,)),
+        ("wrench_base", "<f8", (6,)),
+        ("gripper_width_m", "<f8"),
+        ("mode", "u1"),
+        ("active_skill", "S64"),
+        ("errors", "S512"),  # the arm's and the safety layer's, joined by "\n"
+        ("ft_valid", "u1"),  # the F/T sample below is one (raw, sensor frame)
+        ("ft_sequence", "<i8"),
+        ("ft_time_s", "<f8"),
+        ("ft_force_n", "<f8", (3,)),
+        ("ft_torque_nm", "<f8", (3,)),
+        ("resync_seq", "<u8"),  # bumped by each resync: the I/O side numbers states anew
+    ]
+)
+
+SKILL = np.dtype(
+    [
+        ("time_s", "<f8"),
+        ("id", "S64"),
+        ("type", "S64"),
+        ("ece", "<u4"),
+        ("motion", "<f8", (3,)),
+        ("force", "<f8", (3,)),
+        ("direction", "<f8", (3,)),
+        ("trials", "<u4"),
+        ("particle_values", "<u4"),
+        ("particles", "<f4", (MAX_PARTICLES * 3,)),
+    ]
+)
+
+#: ``COMMAND["kind"]``.
+TWIST, STOP = 1, 2
+
+COMMAND = np.dtype(
+    [
+        ("kind", "u1"),
+        ("refused", "u1"),  # a stop that did not decode: it stops all the same
+        ("client", "S96"),
+        ("sender", "S96"),  # the key's last part (the certificate's name, with TLS)
+        ("seq", "<u8"),
+        ("stamp_ns", "<i8"),
+        ("deadline_s", "<f8"),
+        ("twist", "<f8", (6,)),
+        ("field", "S64"),  # what was wrong with a refused stop
+        ("text", "S2048"),  # a stop's reason (500 characters at most), or a refusal's
+    ]
+)
+
+
+def put_text(value: str, size: int) -> bytes:
+    """``value`` as UTF-8 in at most ``size`` bytes, cut at a character boundary."""
+    data = value.encode()
+    if len(data) <= size:
+        return data
+    return data[:size].decode(errors="ignore").encode()
+
+
+def get_text(value: bytes) -> str:
+    return bytes(value).decode(errors="replace")
