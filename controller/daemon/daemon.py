@@ -196,6 +196,8 @@ class Daemon:
             identity_in_key=identity_in_key,
             command_keys=(keys.cmd_twist, keys.cmd_stop),
         )
+        if cfg.devices.camera:
+            log.warning("--processes split: no camera yet (the loop process does not open it)")
         loop = LoopProcess(settings, self.events)
         self.loop = loop
         self._closers.append(loop.close)

@@ -22,6 +22,7 @@ brakes, the sim arm where it is. Then this process exits.
 from __future__ import annotations
 
 import gc
+import importlib
 import logging
 import math
 import os
@@ -437,7 +438,7 @@ def _entry(argv: list[str]) -> None:
     file descriptors (two sockets, an eventfd); the settings come first on REQUESTS."""
     # This file runs as __main__; what is pickled (the settings, the Hello) must be the
     # classes of the module by its name, as the I/O process knows them.
-    from controller.daemon import loop_process as module  # noqa: PLC0415
+    module = importlib.import_module("controller.daemon.loop_process")
 
     requests_fd, events_fd, tick_fd = (int(a) for a in argv)
     requests, events = Connection(requests_fd), Connection(events_fd)

@@ -11,10 +11,12 @@ from controller.protocol import tether_pb2 as pb
 WIRE_LIBRARIES = ("zenoh", "google", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf")
 
 
-def test_the_loop_imports_no_zenoh_protobuf_or_mcap() -> None:
-    """The loop must be able to run in a process that never loads them."""
+def test_the_loop_process_imports_no_zenoh_protobuf_or_mcap() -> None:
+    """The loop, its process, its requests and the sim's devices' plug-in must be able to
+    run in a process that never loads them."""
     probe = (
-        "import sys, controller.daemon.loop\n"
+        "import sys, controller.daemon.loop_process, controller.daemon.loop_requests\n"
+        "import sim.plugin.daemon\n"
         f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({WIRE_LIBRARIES!r})))"
     )
     loaded = subprocess.run(

@@ -22,7 +22,7 @@ from sim.backends.arm import SimArm
 from sim.backends.camera import SimCamera
 from sim.oracle import Oracle
 from sim.plugin import sim_pb2 as spb
-from sim.plugin.daemon import _appearance_options
+from sim.plugin.sim_services import _appearance_options
 from sim.rig.names import RigNames
 from sim.scenes import Scene, load_scene
 from sim.world import SimWorld

@@ -26,8 +26,10 @@ def _stamp_latency(data: bytes, received_ns: int) -> float:
     return (received_ns - header.stamp.ToNanoseconds()) * 1e-3
 
 
-def run_latency_bench(seconds: float = 5.0, twist_rate_hz: float = 250.0) -> dict[str, object]:
-    with DaemonProcess(["--no-camera", "--pace", "realtime"]) as daemon:
+def run_latency_bench(
+    seconds: float = 5.0, twist_rate_hz: float = 250.0, processes: str = "one"
+) -> dict[str, object]:
+    with DaemonProcess(["--no-camera", "--pace", "realtime", "--processes", processes]) as daemon:
         with TetherClient(transport=daemon.transport, name="bench-latency") as client:
             stream = Stream(client.session, client.keys.state, _stamp_latency, capacity=20_000)
             time.sleep(1.0)
@@ -62,4 +64,5 @@ def run_latency_bench(seconds: float = 5.0, twist_rate_hz: float = 250.0) -> dic
         "command_latency_us": command,
         "twists_sent": sent,
         "loop_period_us": report["period_us"],
+        "processes": processes,
     }

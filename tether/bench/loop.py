@@ -80,8 +80,13 @@ def run_loop_bench(
     slow_subscriber: bool = True,
     realtime_priority: int = 0,
     switch_interval_us: float = 200.0,
+    processes: str = "one",
 ) -> dict[str, object]:
+    if camera and processes == "split":
+        raise ValueError("--camera: the split daemon has no camera yet; use --processes one")
     args = [
+        "--processes",
+        processes,
         "--pace",
         "realtime",
         "--realtime-priority",
@@ -155,6 +160,7 @@ def run_loop_bench(
         },
         "camera": camera,
         "realtime_priority": realtime_priority,
+        "processes": processes,
         "switch_interval_us": switch_interval_us,
         "daemon_start_s": round(daemon.start_s, 2),
         "host_floor": floor,

@@ -22,6 +22,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     loop.add_argument("--no-slow-subscriber", action="store_true", help="without the slow one")
     loop.add_argument("--realtime-priority", type=int, default=0, help="SCHED_FIFO (0: off)")
     loop.add_argument("--switch-interval-us", type=float, default=200.0)
+    loop.add_argument(
+        "--processes",
+        choices=("one", "split"),
+        default="one",
+        help="the daemon's layout (tether controller --processes)",
+    )
     loop.add_argument("--json", action="store_true", help="print one JSON object")
     loop.add_argument(
         "--backend", choices=["sim", "franka"], default="sim", help="the sim daemon, or libfranka"
@@ -34,6 +40,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     latency = names.add_parser("latency", help="state and command latency through zenoh")
     latency.add_argument("--seconds", type=float, default=5.0, help="measured wall time [s]")
     latency.add_argument("--json", action="store_true", help="print one JSON object")
+    latency.add_argument(
+        "--processes",
+        choices=("one", "split"),
+        default="one",
+        help="the daemon's layout (tether controller --processes)",
+    )
     latency.set_defaults(run=_run_latency)
     fuzz = names.add_parser(
         "fuzz", help="fuzzed payloads on every key of a daemon: crashes, unanswered, misapplied"
@@ -124,6 +136,7 @@ def _run_loop(args: argparse.Namespace) -> int:
         record=not args.no_record,
         slow_subscriber=not args.no_slow_subscriber,
         realtime_priority=args.realtime_priority,
+        processes=args.processes,
         switch_interval_us=args.switch_interval_us,
     )
     _print(result, args.json)
@@ -134,7 +147,7 @@ def _run_latency(args: argparse.Namespace) -> int:
     from tether.bench.latency import run_latency_bench
 
     _check_seconds(args.seconds)
-    _print(run_latency_bench(args.seconds), args.json)
+    _print(run_latency_bench(args.seconds, processes=args.processes), args.json)
     return 0
 
 

@@ -1,0 +1,158 @@
+"""The daemon with its loop in a process of its own (``--processes split``): the client sees
+the same daemon, the loop process loads no wire library, and when either process is killed
+the arm holds or its controller is gone, and the client is told."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.client import ClientError, RequestRejectedError, TetherClient
+from controller.protocol import tether_pb2 as pb
+from controller.protocol.wire import encoding_of
+from tests.integration.conftest import servo_to, settle, wait_event, wait_for
+from tests.integration.test_crash import alive, children
+from tether.daemon_process import DaemonProcess
+
+SPLIT_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--no-camera"]
+SPLIT_ARGS += ["--processes", "split"]
+
+
+def loop_process(daemon: DaemonProcess) -> tuple[int, int]:
+    """(pid, start time) of the daemon's loop process."""
+    found = [c for c in children(daemon.pid) if "loop_process" in _cmdline(c[0])]
+    assert len(found) == 1, f"one loop process, not {found}"
+    return found[0]
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+@pytest.fixture(scope="module")
+def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DaemonProcess]:
+    folder = tmp_path_factory.mktemp("split")
+    process = DaemonProcess([*SPLIT_ARGS, "--record-dir", str(folder)]).start()
+    yield process
+    process.stop()
+
+
+@pytest.fixture(scope="module")
+def client(split: DaemonProcess) -> Iterator[TetherClient]:
+    with TetherClient(transport=split.transport, name="split-test") as c:
+        yield c
+
+
+def test_the_loop_process_maps_no_zenoh_nor_protobuf(split: DaemonProcess) -> None:
+    pid, _ = loop_process(split)
+    maps = Path(f"/proc/{pid}/maps").read_text()
+    assert "zenoh" not in maps and "_upb" not in maps and "protobuf" not in maps
+    own = Path(f"/proc/{split.pid}/maps").read_text()
+    assert "zenoh" in own  # the I/O process has them: the check can see them
+
+
+def test_state_streams_at_1_khz_and_a_twist_stream_moves_the_arm(client: TetherClient) -> None:
+    with client.subscribe_state(capacity=5000) as states:
+        time.sleep(1.0)
+        received = states.drain()
+    assert len(received) > 900
+    seqs = [s.seq for s in received]
+    gaps = [(a, b) for a, b in itertools.pairwise(seqs) if b - a != 1]
+    assert not gaps, f"state seq gaps: {gaps[:5]} in {len(seqs)}"
+    start = settle(client).position_m.copy()
+    goal = start + np.array([0.0, 0.03, 0.0])
+    servo_to(client, goal, 5e-4, 10.0)
+    wait_for(lambda: client.state().mode == "hold", 5.0, "hold after the stream")
+    assert np.linalg.norm(settle(client).position_m - goal) < 0.002
+
+
+def test_a_skill_runs_and_reports_in_the_loop_process(client: TetherClient) -> None:
+    start = settle(client).position_m.copy()
+    result = client.run_skill(
+        {
+            "type": "move_to_pose",
+            "params": {"offset_m": [0.0, 0.0, -0.02], "max_speed_m_per_s": 0.1},
+        },
+        timeout_s=10.0,
+    )
+    assert result.status == "done"
+    assert result.result["final_position_error_m"] < 0.002
+    assert np.allclose(
+        result.result["target_position_m"], start + np.array([0.0, 0.0, -0.02]), atol=1e-4
+    )
+    with pytest.raises(RequestRejectedError) as refused:
+        client.start_skill({"type": "no_such_skill"})
+    assert refused.value.field == "skill.type" and "unknown skill" in refused.value.error
+
+
+def test_a_garbled_twist_is_rejected_by_name_and_the_loop_ticks_on(
+    client: TetherClient,
+) -> None:
+    with client.events() as events:
+        encoding = encoding_of(pb.TwistCommand)
+        client.session.put(client.keys.cmd_twist, b"\xff\x00garbage", encoding=encoding)
+        event = wait_event(events, lambda e: e.kind == "REJECTED" and e.source == "cmd/twist")
+    assert event.details["field"] == "payload"
+    before = client.stats().ticks
+    time.sleep(0.2)
+    assert client.stats().ticks > before
+
+
+def test_a_recording_holds_state_events_and_the_commands(
+    client: TetherClient, split: DaemonProcess, tmp_path: Path
+) -> None:
+    client.start_recording("split.mcap", ["state", "events", "cmd/twist"])
+    servo_to(client, settle(client).position_m + np.array([0.01, 0.0, 0.0]), 1e-3, 5.0)
+    summary = client.stop_recording("split.mcap")
+    assert summary.counts["tether/panda/state"] > 500
+    assert summary.counts["tether/panda/cmd/twist"] > 10
+    assert summary.dropped == 0
+
+
+def test_the_services_a_split_daemon_offers_say_what_it_lacks(client: TetherClient) -> None:
+    info = client.info()
+    assert info.mode in ("hold", "twist") and info.backends["arm"] == "sim"
+    assert "gripper" not in info.services and "skill/start" in info.services
+    with pytest.raises(RequestRejectedError, match="no service 'gripper'"):
+        client.call("gripper", pb.GripperRequest(action="homing"), pb.GripperReply)
+
+
+def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> None:
+    daemon = DaemonProcess(SPLIT_ARGS).start()
+    try:
+        with TetherClient(transport=daemon.transport, name="kill-loop") as client:
+            loop = loop_process(daemon)
+            with client.events() as events:
+                os.kill(loop[0], signal.SIGKILL)
+                event = wait_event(events, lambda e: e.kind == "SAFETY_STOP", timeout_s=5.0)
+            assert event.details["condition"] == "process_died"
+            assert event.details["process"] == "loop" and "SIGKILL" in event.message
+            assert daemon.process is not None
+            assert daemon.process.wait(10.0) != 0  # the daemon exits, and says it failed
+    finally:
+        daemon.stop()
+
+
+def test_killing_the_io_process_makes_the_loop_hold_end_control_and_exit() -> None:
+    daemon = DaemonProcess(SPLIT_ARGS).start()
+    try:
+        with TetherClient(transport=daemon.transport, name="kill-io") as client:
+            loop = loop_process(daemon)
+            assert client.state().mode == "hold"
+            os.kill(daemon.pid, signal.SIGKILL)
+            # The loop holds for its shutdown ticks, ends control and exits on its own.
+            wait_for(lambda: not alive(loop), 10.0, "the loop process to exit")
+            with pytest.raises(ClientError):
+                client.info()
+    finally:
+        daemon.stop()
