@@ -27,7 +27,6 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import replace
 from types import FrameType
 from typing import Any
 
@@ -50,6 +49,7 @@ from controller.daemon.plugins import load_plugin
 from controller.daemon.publishers import (
     FT_SENSOR,
     FramePublisher,
+    GripperStatePublisher,
     SkillPublisher,
     StatePublisher,
     Topic,
@@ -60,11 +60,13 @@ from controller.daemon.recording_files import RecordingFolder
 from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services
 from controller.daemon.skills.registry import skill_types
-from controller.daemon.split import LoopProcess
+from controller.daemon.split import LoopProcess, RingCamera
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES
 from controller.protocol.wire import PROTOCOL as VERSION
 from controller.transport import TransportConfig
+from drivers.camera import RgbdCamera
+from drivers.gripper import GripperLimits
 
 log = logging.getLogger(__name__)
 #: How often the janitor collects young reference cycles [s] (the automatic collector is
@@ -86,6 +88,10 @@ SPLIT_SERVICES = frozenset(
         "skill/status",
         "control/acquire",
         "control/release",
+        "gripper",
+        "ft/bias",
+        "world/reset",
+        "operator/done",
         "record/start",
         "record/stop",
         "record/status",
@@ -186,18 +192,17 @@ class Daemon:
         self.events = EventPublisher(self._topic("events").put, self.device_now_s)
         identity_in_key = cfg.transport.tls is not None
         settings = LoopSettings(
-            devices=replace(cfg.devices, camera=False),
+            devices=cfg.devices,
             robot=cfg.robot,
             safety=cfg.safety,
             default_deadline_s=cfg.default_deadline_s,
             lease_lapse_s=cfg.lease_lapse_s,
             realtime_priority=cfg.realtime_priority,
             switch_interval_s=cfg.switch_interval_s,
+            gripper_rate_hz=cfg.gripper_rate_hz,
             identity_in_key=identity_in_key,
             command_keys=(keys.cmd_twist, keys.cmd_stop),
         )
-        if cfg.devices.camera:
-            log.warning("--processes split: no camera yet (the loop process does not open it)")
         loop = LoopProcess(settings, self.events)
         self.loop = loop
         self._closers.append(loop.close)
@@ -212,6 +217,10 @@ class Daemon:
         fixed: dict[str, Callable[[], NDArray[np.float64]]] = {}
         if sensor is not None:
             fixed[FT_SENSOR] = lambda: sensor
+        camera = None
+        if hello.camera is not None:
+            camera = RingCamera(loop, hello.camera, hello.camera_rate_hz)
+            fixed[CAMERA_FRAME_ID] = lambda: camera.flange_to_camera
         self.frames = FramePublisher(
             self._topic("tf"), hello.flange_to_ee, fixed, self._topic("robot_description")
         )
@@ -221,6 +230,9 @@ class Daemon:
             if sensor is not None
             else None,
             SkillPublisher(self._topic("skill")),
+            GripperStatePublisher(self._topic("gripper"), self.device_now_s)
+            if hello.gripper_limits is not None
+            else None,
         )
         safety = cfg.safety
         limits = (
@@ -252,6 +264,8 @@ class Daemon:
         ]
         self.services = Services(self, session)
         self._closers.append(self.services.close)
+        if camera is not None:
+            self._start_camera(camera)
         self._clients = session.liveliness().declare_subscriber(
             f"{keys.prefix}/@alive/client/**", self._on_client, history=True
         )
@@ -317,9 +331,8 @@ class Daemon:
         if devices.gripper is not None:
             self.gripper = GripperService(
                 devices.gripper,
-                self._topic("gripper"),
+                GripperStatePublisher(self._topic("gripper"), self.device_now_s).publish,
                 cfg.gripper_rate_hz,
-                self.device_now_s,
             )
             self._closers.append(self.gripper.close)
         gripper = self.gripper
@@ -363,19 +376,23 @@ class Daemon:
         self.services = Services(self, session)
         self._closers.append(self.services.close)
         if devices.camera is not None:
-            self.camera = CameraPublisher(
-                devices.camera,
-                self._topic("camera/wrist/color"),
-                self._topic("camera/wrist/depth"),
-                self._topic("camera/wrist/info"),
-                lambda message: self.events.publish(Kind.INFO, "camera", message),
-                self.device_now_s,
-            )
-            self._closers.append(self.camera.close)
+            self._start_camera(devices.camera)
         self._clients = session.liveliness().declare_subscriber(
             f"{keys.prefix}/@alive/client/**", self._on_client, history=True
         )
         self._token = session.liveliness().declare_token(keys.alive_daemon)
+
+    def _start_camera(self, camera: RgbdCamera) -> None:
+        """The camera's topics, from a thread of their own (which connects the camera)."""
+        self.camera = CameraPublisher(
+            camera,
+            self._topic("camera/wrist/color"),
+            self._topic("camera/wrist/depth"),
+            self._topic("camera/wrist/info"),
+            lambda message: self.events.publish(Kind.INFO, "camera", message),
+            self.device_now_s,
+        )
+        self._closers.append(self.camera.close)
 
     def device_now_s(self) -> float:
         """The loop's device clock [s] (0 before the loop exists): every topic's log time."""
@@ -544,6 +561,12 @@ class Daemon:
             control_holder=loop["control_holder"],
             lease_lapse_ms=loop["lease_lapse_s"] * 1e3,
         )
+
+    def gripper_limits(self) -> GripperLimits | None:
+        """The gripper's limits (None: this robot has none)."""
+        if isinstance(self.loop, LoopProcess):
+            return self.loop.hello.gripper_limits
+        return None if self.gripper is None else self.gripper.gripper.limits
 
     def description(self) -> dict[str, Any]:
         """The devices' backends, the plug-in's info and recording metadata, and whether the

@@ -2,8 +2,10 @@
 
 Gripper commands block until the fingers stop (libfranka's do too), so one worker thread runs
 them, one at a time; a ``stop`` is sent at once from the caller's thread (it ends a running
-move). The poller reads the gripper state at ``rate_hz``, publishes ``gripper`` and keeps the
-latest width for the ``state`` message, which the loop reads without waiting.
+move). The poller reads the gripper state at ``rate_hz``, hands it on (the ``gripper`` topic,
+``publishers.GripperStatePublisher``, or the loop process' ring) and keeps the latest width
+for the ``state`` message, which the loop reads without waiting. Nothing here imports the
+wire: the service runs in the loop process too.
 """
 
 from __future__ import annotations
@@ -16,12 +18,22 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from controller.daemon.publishers import Output
-from controller.protocol import tether_pb2 as pb
+from controller.daemon.lease import CommandLease
 from drivers.errors import DriverError
-from drivers.gripper import Gripper
+from drivers.gripper import Gripper, GripperState
 
 GripperCallback = Callable[[bool, dict[str, Any], str], None]
+#: How long a command may run past its own timeout before its request gives up [s].
+COMMAND_MARGIN_S = 5.0
+
+
+class GripperError(ValueError):
+    """A gripper command was refused or failed; ``field`` names the culprit."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -40,25 +52,22 @@ class GripperCommand:
 class GripperService:
     """Args:
     gripper: A connected gripper.
-    topic: Where the state goes.
+    on_state: Called with each state the poller reads (from its thread).
     rate_hz: State polling rate [Hz].
     """
 
     def __init__(
         self,
         gripper: Gripper,
-        topic: Output,
+        on_state: Callable[[GripperState], None],
         rate_hz: float = 50.0,
-        clock: Callable[[], float] = lambda: 0.0,
     ) -> None:
         self.gripper = gripper
-        self._clock = clock
-        self._topic = topic
+        self._on_state = on_state
         self._period = 1.0 / rate_hz
         self.width_m = math.nan
         self._jobs: queue.Queue[tuple[GripperCommand, GripperCallback] | None] = queue.Queue(4)
         self._stop = threading.Event()
-        self._seq = 0
         self._worker = threading.Thread(target=self._work, name="gripper-worker", daemon=True)
         self._poller = threading.Thread(target=self._poll, name="gripper-state", daemon=True)
         self._worker.start()
@@ -128,15 +137,7 @@ class GripperService:
                 s = None
             if s is not None:
                 self.width_m = s.width_m
-                self._seq += 1
-                msg = pb.GripperState(
-                    header=pb.Header(seq=self._seq, time_s=s.time_s),
-                    width_m=s.width_m,
-                    is_grasped=s.is_grasped,
-                    is_moving=s.is_moving,
-                )
-                msg.header.stamp.FromNanoseconds(time.time_ns())
-                self._topic.put(msg.SerializeToString(), round(self._clock() * 1e9))
+                self._on_state(s)
             delay = next_time - time.perf_counter()
             if delay > 0:
                 self._stop.wait(delay)
@@ -155,3 +156,34 @@ class GripperService:
             pass
         self._worker.join(2.0)
         self._poller.join(2.0)
+
+
+def run_command(
+    service: GripperService, lease: CommandLease, client: str, command: GripperCommand
+) -> tuple[bool, dict[str, Any]]:
+    """Run ``command`` for ``client`` and wait for it: (ok, the state after). The lease is
+    checked first and held for the command's run. Raises GripperError (busy, timed out,
+    failed) or LeaseHeldError."""
+    finished = threading.Event()
+    outcome: dict[str, Any] = {}
+    lease.command(client)
+    until = time.monotonic() + command.timeout_s + COMMAND_MARGIN_S
+    lease.hold_while(client, lambda: not finished.is_set() and time.monotonic() < until)
+
+    def done(ok: bool, state: dict[str, Any], error: str) -> None:
+        outcome.update(ok=ok, state=state, error=error)
+        finished.set()
+
+    try:
+        service.submit(command, done)
+    except queue.Full:
+        finished.set()
+        raise GripperError("action", "the gripper is busy: four commands are waiting") from None
+    if not finished.wait(command.timeout_s + COMMAND_MARGIN_S):
+        raise GripperError(
+            "timeout_s",
+            f"the gripper did not finish within {command.timeout_s + COMMAND_MARGIN_S:g} s",
+        )
+    if outcome["error"]:
+        raise GripperError("action", outcome["error"])
+    return bool(outcome["ok"]), outcome["state"]

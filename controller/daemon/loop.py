@@ -333,6 +333,11 @@ class ControlLoop:
         that tick publishes (any thread; ``at_time``'s limits)."""
         self.call(lambda loop: loop.at_time(time_s, lambda _: action()))
 
+    def published_by(self, mark: int) -> int:
+        """The ``seq`` of the last state published before ``resync`` returned ``mark``
+        (here the two are one)."""
+        return mark
+
     def describe(self) -> dict[str, Any]:
         """The mode, the running skill, and who holds the command lease, for ``info``."""
         return {

@@ -21,6 +21,7 @@ brakes, the sim arm where it is. Then this process exits.
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import importlib
 import logging
@@ -39,10 +40,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.daemon.devices import DeviceChoice, open_devices
+from controller.daemon.devices import DeviceChoice, Devices, open_devices
+from controller.daemon.gripper import GripperCommand, GripperService, run_command
 from controller.daemon.lease import CommandLease
 from controller.daemon.loop import ControlLoop, LoopError
-from controller.daemon.plugins import load_plugin
+from controller.daemon.modes import Mode
+from controller.daemon.plugins import DaemonPlugin, load_plugin
 from controller.daemon.ports import (
     Kind,
     ReceivedStop,
@@ -59,7 +62,10 @@ from controller.ipc import records
 from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
 from controller.ipc.ring import RecordRing
 from drivers.arm import ArmState
+from drivers.camera import CameraIntrinsics, RgbdCamera
+from drivers.errors import DeviceTimeoutError, DriverError
 from drivers.force_torque import WrenchSample
+from drivers.gripper import GripperLimits, GripperState
 
 log = logging.getLogger(__name__)
 #: Request threads: one may wait out a slow request (a skill's build) while others go on.
@@ -67,6 +73,7 @@ REQUEST_THREADS = 4
 #: The modules the loop process must never load.
 WIRE_MODULES = ("zenoh", "google", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf")
 _MODE_CODES = {mode: code for code, mode in enumerate(MODES)}
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -81,9 +88,11 @@ class LoopSettings:
         lease_lapse_s: The command lease's lapse [s].
         realtime_priority: SCHED_FIFO priority of the loop thread (0: none).
         switch_interval_s: The interpreter's switch interval while the loop runs [s].
+        gripper_rate_hz: How often the gripper's state is read [Hz].
         identity_in_key: Twists name their sender in the key (mutual TLS).
         command_keys: (twist key, stop key), as the events name them.
-        rings: Ring name by role: ``state``, ``skill``, ``twist``, ``stop``.
+        rings: Ring name by role: ``state``, ``skill``, ``gripper``, ``twist``, ``stop``.
+        parent_pid: The I/O process (its death ends the loop too).
     """
 
     devices: DeviceChoice
@@ -93,9 +102,11 @@ class LoopSettings:
     lease_lapse_s: float
     realtime_priority: int
     switch_interval_s: float
+    gripper_rate_hz: float
     identity_in_key: bool
     command_keys: tuple[str, str]
     rings: dict[str, str] = field(default_factory=dict)
+    parent_pid: int = 0
 
 
 @dataclass(frozen=True)
@@ -112,6 +123,9 @@ class Hello:
     recording_metadata: dict[str, str]
     realtime_priority: int
     wire_modules: list[str]
+    camera: CameraIntrinsics | None = None  # the camera the relay can stream (``StartCamera``)
+    camera_rate_hz: float = 0.0
+    gripper_limits: GripperLimits | None = None  # None: no gripper
 
 
 # -- the loop's outputs ----------------------------------------------------------------------
@@ -255,11 +269,15 @@ class RingCommands:
     """``ports.CommandSource`` over the ``TWIST`` and ``STOP`` rings."""
 
     def __init__(self, twists: RecordRing, stops: RecordRing) -> None:
+        self._twist_ring, self._stop_ring = twists, stops
         self._twists = twists.reader()
         self._stops = stops.reader()
         self._buffer = np.zeros(1, records.COMMAND)
 
     def next_stop(self) -> ReceivedStop | None:
+        # Most ticks nothing came: one counter compared, no read.
+        if self._stops.cursor >= self._stop_ring.written:
+            return None
         if self._stops.read(self._buffer).count == 0:
             return None
         r = self._buffer[0]
@@ -269,6 +287,8 @@ class RingCommands:
         return ReceivedStop(text, None, b"")
 
     def next_twist(self) -> ReceivedTwist | None:
+        if self._twists.cursor >= self._twist_ring.written:
+            return None
         if self._twists.read(self._buffer).count == 0:
             return None
         r = self._buffer[0]
@@ -282,6 +302,165 @@ class RingCommands:
         return ReceivedTwist(target, None, get_text(r["sender"]), b"")
 
 
+# -- work off the loop thread ---------------------------------------------------------------------
+class LoopHost:
+    """What the loop process holds besides the loop: the requests that must not run on the
+    loop thread (a camera to stream, say) get it (``OffLoop``)."""
+
+    def __init__(
+        self,
+        loop: ControlLoop,
+        devices: Devices,
+        plugin: DaemonPlugin,
+        gripper: GripperService | None,
+        events: PipeEvents,
+    ) -> None:
+        self.loop = loop
+        self.devices = devices
+        self.camera = devices.camera
+        self.plugin = plugin
+        self.gripper = gripper
+        self.events = events
+        self.relay: threading.Thread | None = None
+        self.stopping = threading.Event()
+
+
+class OffLoop:
+    """A request run on a request thread of the loop process, not on the loop thread:
+    ``run(host)`` may wait (a device's own command), and the loop ticks on meanwhile."""
+
+    off_loop = True
+
+    def run(self, host: LoopHost) -> Any:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class StartCamera(OffLoop):
+    """Connect the camera and stream its frames into the ring ``ring`` (made by the I/O
+    process for ``Hello.camera``'s size). Returns at once; failures come as events."""
+
+    ring: str
+
+    def run(self, host: LoopHost) -> bool:
+        camera = host.camera
+        if camera is None or host.relay is not None:
+            return False
+        i = camera.intrinsics
+        ring = RecordRing.attach(self.ring, records.frame_dtype(i.height, i.width))
+        host.relay = threading.Thread(
+            target=_relay_camera, args=(host, camera, ring), name="camera-relay", daemon=True
+        )
+        host.relay.start()
+        return True
+
+
+@dataclass(frozen=True)
+class RunGripper(OffLoop):
+    """A gripper command for ``client``, waited for: (ok, the state after)."""
+
+    command: GripperCommand
+    client: str
+
+    def run(self, host: LoopHost) -> tuple[bool, dict[str, Any]]:
+        if host.gripper is None:
+            raise LoopError("this robot has no gripper", "action")
+        return run_command(host.gripper, host.loop.lease, self.client, self.command)
+
+
+@dataclass(frozen=True)
+class StopGripper(OffLoop):
+    """Stop the fingers now; returns the gripper's state."""
+
+    def run(self, host: LoopHost) -> dict[str, Any]:
+        if host.gripper is None:
+            raise LoopError("this robot has no gripper", "action")
+        host.gripper.stop_motion()
+        return host.gripper.state_dict()
+
+
+@dataclass(frozen=True)
+class BiasForceTorque(OffLoop):
+    """Take the F/T sensor's bias over ``samples``; returns (force, torque) after [N, Nm]."""
+
+    samples: int
+
+    def run(self, host: LoopHost) -> tuple[list[float], list[float]]:
+        sensor, arm = host.devices.force_torque, host.devices.arm
+        if sensor is None:
+            raise LoopError("this robot has no F/T sensor", "samples")
+        if host.loop.mode is Mode.STOPPED and arm.paced_by_caller:
+            # A self-paced world steps with the loop's arm, which a stop leaves on its brakes.
+            raise LoopError(
+                "the arm is stopped, and this world steps only with it: recover first", "mode"
+            )
+        sensor.bias(self.samples)
+        sample = sensor.read(timeout_s=0.5)
+        return sample.force_n.tolist(), sample.torque_nm.tolist()
+
+
+@dataclass(frozen=True)
+class ResetWorld(OffLoop):
+    """The backend puts its world back (the sim resets its scene), and on the same tick the
+    loop forgets the old one. Returns (how, the resync's mark)."""
+
+    client: str
+
+    def run(self, host: LoopHost) -> tuple[str, int]:
+        plugin = host.plugin
+
+        def reset(loop: ControlLoop) -> tuple[str, int]:
+            loop.lease.command(self.client)
+            how = plugin.reset_world(loop)
+            return how, loop.resync("world reset")
+
+        result: tuple[str, int] = host.loop.call(reset)
+        return result
+
+
+class RingGripper:
+    """The gripper poller's states into the ``GRIPPER`` ring (the poller's thread)."""
+
+    def __init__(self, ring: RecordRing) -> None:
+        self._ring = ring
+        self._record = np.zeros((), records.GRIPPER)
+
+    def __call__(self, state: GripperState) -> None:
+        r = self._record
+        r["time_s"] = state.time_s
+        r["width_m"] = state.width_m
+        r["max_width_m"] = state.max_width_m
+        r["is_grasped"] = state.is_grasped
+        r["is_moving"] = state.is_moving
+        self._ring.write(r)
+
+
+def _relay_camera(host: LoopHost, camera: RgbdCamera, ring: RecordRing) -> None:
+    """Frames from the camera into the ring, each copied once, in place. The thread waits
+    in ``camera.read`` (outside the interpreter lock) between frames."""
+    try:
+        camera.connect()
+    except (DriverError, OSError) as exc:
+        host.events.publish(Kind.INFO, "camera", f"camera did not start: {exc}")
+        return
+    pose = camera.flange_to_camera.copy()
+    while not host.stopping.is_set():
+        try:
+            frame = camera.read(timeout_s=1.0)
+        except DeviceTimeoutError:
+            continue  # a slow renderer, or the arm on its brakes
+        except DriverError as exc:
+            if not host.stopping.is_set():
+                host.events.publish(Kind.INFO, "camera", f"camera stopped: {exc}")
+            return
+        with ring.writing() as slot:
+            slot["time_s"] = frame.time_s
+            slot["sequence"] = frame.sequence
+            slot["color"] = frame.color
+            slot["depth"] = frame.depth
+            slot["flange_to_camera"] = pose
+
+
 # -- the process ---------------------------------------------------------------------------------
 def _forward_events(queue: SimpleQueue[tuple[str, Any] | None], conn: Connection) -> None:
     while (item := queue.get()) is not None:
@@ -291,25 +470,34 @@ def _forward_events(queue: SimpleQueue[tuple[str, Any] | None], conn: Connection
             return
 
 
-def _answer(loop: ControlLoop, conn: Connection, lock: threading.Lock, message: Any) -> None:
+def _answer(host: LoopHost, conn: Connection, lock: threading.Lock, message: Any) -> None:
     """Run one request and send its reply: (id, True, value) or (id, False, failure), the
     failure as plain data (origin, reason, field, stage)."""
     request_id, payload, timeout_s, urgent = message
     stage = "prepare"
     try:
         request = pickle.loads(payload)
-        if not callable(request):
-            request = request.prepare()  # here, off the loop thread
-        stage = "loop"
-        reply: tuple[Any, ...] = (request_id, True, loop.call(request, timeout_s, urgent))
+        if getattr(request, "off_loop", False):
+            stage = "off_loop"
+            reply: tuple[Any, ...] = (request_id, True, request.run(host))
+        else:
+            if not callable(request):
+                request = request.prepare()  # here, off the loop thread
+            stage = "loop"
+            reply = (request_id, True, host.loop.call(request, timeout_s, urgent))
     except LoopError as exc:
         reply = (request_id, False, (exc.origin, exc.reason, exc.field, stage))
     except SkillSpecError as exc:
         reply = (request_id, False, ("SkillSpecError", exc.reason, exc.field, stage))
     except TimeoutError as exc:
         reply = (request_id, False, ("TimeoutError", str(exc), "", stage))
-    except Exception as exc:  # a request that cannot be unpickled or prepared
-        reply = (request_id, False, (type(exc).__name__, repr(exc), "", stage))
+    except Exception as exc:  # a refusal naming its field (a lease held), or a bug of ours
+        reason = str(getattr(exc, "reason", None) or exc)
+        reply = (
+            request_id,
+            False,
+            (type(exc).__name__, reason, str(getattr(exc, "field", "")), stage),
+        )
     with lock:
         try:
             conn.send(reply)
@@ -317,10 +505,11 @@ def _answer(loop: ControlLoop, conn: Connection, lock: threading.Lock, message: 
             pass
 
 
-def _serve_requests(loop: ControlLoop, conn: Connection) -> None:
+def _serve_requests(host: LoopHost, conn: Connection) -> None:
     """Take requests until the I/O process hangs up; then ask the loop to end."""
     lock = threading.Lock()
-    with ThreadPoolExecutor(REQUEST_THREADS, thread_name_prefix="request") as pool:
+    pool = ThreadPoolExecutor(REQUEST_THREADS, thread_name_prefix="request")
+    try:
         while True:
             try:
                 message = conn.recv()
@@ -328,8 +517,31 @@ def _serve_requests(loop: ControlLoop, conn: Connection) -> None:
                 break
             if message is None:
                 break
-            pool.submit(_answer, loop, conn, lock, message)
-    loop.request_stop()
+            pool.submit(_answer, host, conn, lock, message)
+    finally:  # however this thread ends, the loop must not run on unattended
+        host.stopping.set()
+        host.loop.request_stop()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _signal_on_parent_death(signum: int, parent_pid: int) -> None:
+    """Ask Linux for ``signum`` when the parent dies (PR_SET_PDEATHSIG); raise it now if the
+    parent is already gone."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signum)
+    if parent_pid and os.getppid() != parent_pid:
+        os.kill(os.getpid(), signum)
+
+
+def _enter_realtime(settings: LoopSettings) -> int:
+    """Keep the collector out of the ticks (it would pause the loop for milliseconds), make
+    other threads hand the interpreter lock back quickly, and ask for SCHED_FIFO. Returns
+    the priority granted (0: none)."""
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    sys.setswitchinterval(settings.switch_interval_s)
+    return _raise_priority(settings.realtime_priority)
 
 
 def _raise_priority(priority: int) -> int:
@@ -343,13 +555,28 @@ def _raise_priority(priority: int) -> int:
     return priority
 
 
+def _hello(devices: Devices, plugin: DaemonPlugin, granted: int) -> Hello:
+    sensor, camera, gripper = devices.force_torque, devices.camera, devices.gripper
+    return Hello(
+        os.getpid(),
+        devices.backends,
+        devices.arm.flange_to_ee.copy(),
+        None if sensor is None else sensor.flange_to_sensor.copy(),
+        devices.arm.real_time,
+        devices.arm.paced_by_caller,
+        plugin.info(),
+        plugin.recording_metadata(),
+        granted,
+        sorted({m.split(".")[0] for m in sys.modules} & set(WIRE_MODULES)),
+        None if camera is None else camera.intrinsics,
+        0.0 if camera is None else camera.rate_hz,
+        None if gripper is None else gripper.limits,
+    )
+
+
 def main(settings: LoopSettings, requests: Connection, events: Connection, tick_fd: int) -> None:
     """The loop process' body: open the devices, hold the arm, tick until told to end.
     ``tick_fd``: an eventfd written after each state record."""
-    # The I/O process decides when to stop: a Ctrl-C in the terminal reaches the whole
-    # process group, and the loop must hold through the I/O side's shutdown, not race it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     rings = {role: RecordRing.attach(name, _DTYPES[role]) for role, name in settings.rings.items()}
     loop: ControlLoop
     outputs = PipeEvents(lambda: loop.now_s)
@@ -358,6 +585,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
     )
     forwarder.start()
     devices = None
+    host: LoopHost | None = None
     started = False
     try:
         plugin = load_plugin(settings.devices.backend)
@@ -366,10 +594,15 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             plugin = load_plugin(devices.backends["arm"])
         plugin.attach(devices)
         state = RingState(rings["state"], tick_fd)
+        gripper = None
+        if devices.gripper is not None:
+            gripper = GripperService(
+                devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
+            )
         loop = ControlLoop(
             devices.arm,
             devices.force_torque,
-            lambda: math.nan,
+            (lambda: gripper.width_m) if gripper is not None else (lambda: math.nan),
             SafetyMonitor(settings.safety),
             outputs,
             state,
@@ -385,28 +618,20 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             skill_pub=RingSkill(rings["skill"]),
         )
         loop.start()
-        gc.collect()
-        gc.freeze()
-        gc.disable()
-        sys.setswitchinterval(settings.switch_interval_s)
-        granted = _raise_priority(settings.realtime_priority)
-        sensor = devices.force_torque
-        hello = Hello(
-            os.getpid(),
-            devices.backends,
-            devices.arm.flange_to_ee.copy(),
-            None if sensor is None else sensor.flange_to_sensor.copy(),
-            devices.arm.real_time,
-            devices.arm.paced_by_caller,
-            plugin.info(),
-            plugin.recording_metadata(),
-            granted,
-            sorted({m.split(".")[0] for m in sys.modules} & set(WIRE_MODULES)),
-        )
+        # Should the request thread ever miss the I/O process' end, Linux tells this
+        # process when its parent dies, and the loop ends the same way.
+        # SIGTERM or SIGINT sent to this process itself ends the loop as the I/O process'
+        # end does: hold, end control, exit. (A Ctrl-C in the terminal does not reach it:
+        # it has a session of its own, and the I/O process decides.)
+        for signum in (signal.SIGUSR1, signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, lambda signum, frame: loop.request_stop())
+        _signal_on_parent_death(signal.SIGUSR1, settings.parent_pid)
+        host = LoopHost(loop, devices, plugin, gripper, outputs)
+        hello = _hello(devices, plugin, _enter_realtime(settings))
         outputs.queue.put(("hello", hello))
         started = True
         threading.Thread(
-            target=_serve_requests, args=(loop, requests), name="requests", daemon=True
+            target=_serve_requests, args=(host, requests), name="requests", daemon=True
         ).start()
         loop.run()
     except BaseException as exc:
@@ -414,6 +639,10 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             outputs.queue.put(("failed", f"{type(exc).__name__}: {exc}"))
         raise
     finally:
+        if host is not None:
+            host.stopping.set()  # the camera relay ends once its camera is closed
+            if host.gripper is not None:
+                host.gripper.close()
         if devices is not None:
             devices.close()
         outputs.queue.put(None)
@@ -428,6 +657,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
 _DTYPES = {
     "state": records.STATE,
     "skill": records.SKILL,
+    "gripper": records.GRIPPER,
     "twist": records.COMMAND,
     "stop": records.COMMAND,
 }

@@ -145,3 +145,15 @@ class Describe:
 
     def __call__(self, loop: ControlLoop) -> dict[str, Any]:
         return loop.describe()
+
+
+@dataclass(frozen=True)
+class Resync:
+    """The devices' state changed under the loop (an operator put a mechanism back): the
+    loop forgets the old state. Returns its mark (``published_by`` turns it into a state
+    ``seq``)."""
+
+    reason: str
+
+    def __call__(self, loop: ControlLoop) -> int:
+        return loop.resync(self.reason)

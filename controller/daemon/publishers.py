@@ -38,6 +38,7 @@ from controller.streams import matched
 from drivers.arm import ArmState
 from drivers.errors import DriverError
 from drivers.force_torque import WrenchSample
+from drivers.gripper import GripperState
 from drivers.panda.kinematics import DH_TABLE, HAND_TCP_OFFSET_M, child_offset
 from drivers.panda.shape import FINGER_BASE_M
 from drivers.spatial import quat_xyzw_from_matrix
@@ -373,3 +374,24 @@ def _translation(i: int) -> NDArray[np.float64]:
     out = np.eye(4)
     out[:3, 3] = child_offset(i)
     return out
+
+
+class GripperStatePublisher:
+    """``gripper``: each state the gripper's poller reads (``gripper.GripperService``),
+    logged on the loop's device clock."""
+
+    def __init__(self, topic: Output, clock: Callable[[], float]) -> None:
+        self._topic = topic
+        self._clock = clock
+        self._seq = 0
+
+    def publish(self, state: GripperState) -> None:
+        self._seq += 1
+        msg = pb.GripperState(
+            header=pb.Header(seq=self._seq, time_s=state.time_s),
+            width_m=state.width_m,
+            is_grasped=state.is_grasped,
+            is_moving=state.is_moving,
+        )
+        msg.header.stamp.FromNanoseconds(time.time_ns())
+        self._topic.put(msg.SerializeToString(), device_ns(self._clock()))

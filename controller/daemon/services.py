@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import queue
 import resource
 import threading
 import time
@@ -26,10 +25,17 @@ from typing import TYPE_CHECKING, Any
 
 import zenoh
 
+from controller.daemon import loop_process as on_loop_process
 from controller.daemon import loop_requests as on_loop
 from controller.daemon.dispatch import Dispatcher, Handler, Lane, Service
 from controller.daemon.events import Kind
-from controller.daemon.gripper import GripperCommand
+from controller.daemon.gripper import (
+    COMMAND_MARGIN_S,
+    GripperCommand,
+    GripperError,
+    GripperService,
+    run_command,
+)
 from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import REQUESTABLE_MODES, Mode
 from controller.daemon.recording_services import LOOP_TIMEOUT_S, RecordingServices, status_reply
@@ -218,12 +224,15 @@ class Services:
 
     # -- gripper --------------------------------------------------------------------------------
     def gripper(self, request: pb.GripperRequest) -> pb.GripperReply:
-        service = self.daemon.gripper
-        if service is None:
+        limits = self.daemon.gripper_limits()
+        if limits is None:
             raise RequestError("action", "this robot has no gripper")
-        limits = service.gripper.limits
         action = choice(request.action, "action", ["homing", "move", "grasp", "stop"])
+        loop = self.loop
         if action == "stop":
+            if isinstance(loop, LoopProcess):
+                return _gripper_reply(True, loop.call(on_loop_process.StopGripper()))
+            service = self._gripper_service()
             service.stop_motion()
             return _gripper_reply(True, service.state_dict())
         width = speed = 0.0
@@ -246,29 +255,22 @@ class Services:
             number(given(request, "epsilon_outer_m", 0.005), "epsilon_outer_m", 0, width_limit),
             number(given(request, "timeout_s", 10.0), "timeout_s", 0.1, 60.0, "s"),
         )
-        finished = threading.Event()
-        outcome: dict[str, Any] = {}
-        lease = self._in_process().lease
-        lease.command(request.client)
-        until = time.monotonic() + command.timeout_s + 5.0
-        lease.hold_while(request.client, lambda: not finished.is_set() and time.monotonic() < until)
-
-        def done(ok: bool, state: dict[str, Any], error: str) -> None:
-            outcome.update(ok=ok, state=state, error=error)
-            finished.set()
-
+        if isinstance(loop, LoopProcess):
+            wait_s = command.timeout_s + 2 * COMMAND_MARGIN_S
+            ok, state = loop.call(on_loop_process.RunGripper(command, request.client), wait_s)
+            return _gripper_reply(ok, state)
         try:
-            service.submit(command, done)
-        except queue.Full:
-            finished.set()
-            raise RequestError("action", "the gripper is busy: four commands are waiting") from None
-        if not finished.wait(command.timeout_s + 5.0):
-            raise RequestError(
-                "timeout_s", f"the gripper did not finish within {command.timeout_s + 5.0:g} s"
+            ok, state = run_command(
+                self._gripper_service(), self._in_process().lease, request.client, command
             )
-        if outcome["error"]:
-            raise RequestError("action", outcome["error"])
-        return _gripper_reply(bool(outcome["ok"]), outcome["state"])
+        except GripperError as exc:
+            raise RequestError(exc.field, exc.reason) from None
+        return _gripper_reply(ok, state)
+
+    def _gripper_service(self) -> GripperService:
+        service = self.daemon.gripper
+        assert service is not None
+        return service
 
     # -- the command lease ----------------------------------------------------------------------
     def control_acquire(self, request: pb.ControlAcquireRequest) -> pb.ControlAcquireReply:
@@ -286,10 +288,14 @@ class Services:
 
     # -- sensors --------------------------------------------------------------------------------
     def ft_bias(self, request: pb.FtBiasRequest) -> pb.FtBiasReply:
+        samples = integer(given(request, "samples", 100), "samples", 1, 10_000)
+        loop = self.loop
+        if isinstance(loop, LoopProcess):
+            force, torque = loop.call(on_loop_process.BiasForceTorque(samples), 15.0)
+            return pb.FtBiasReply(samples=samples, force=vector3(force), torque=vector3(torque))
         sensor = self.daemon.devices.force_torque
         if sensor is None:
             raise RequestError("samples", "this robot has no F/T sensor")
-        samples = integer(given(request, "samples", 100), "samples", 1, 10_000)
         if self.loop.mode is Mode.STOPPED and self.daemon.devices.arm.paced_by_caller:
             # A self-paced world steps with the loop's arm, which a stop leaves on its brakes.
             raise RequestError(
@@ -308,6 +314,10 @@ class Services:
         they did. The robot holds where it is either way."""
         reason = text(request.reason, "reason", 500)
         plugin = self.daemon.plugin
+        loop = self.loop
+        if plugin.can_reset_world and isinstance(loop, LoopProcess):
+            how, mark = loop.call(on_loop_process.ResetWorld(request.client), LOOP_TIMEOUT_S)
+            return pb.WorldResetReply(state_seq=loop.published_by(mark), how=how)
         if plugin.can_reset_world:
 
             def reset(loop: ControlLoop) -> pb.WorldResetReply:
@@ -319,8 +329,7 @@ class Services:
             return reply
         self._operator_done.clear()
         self._operator_asked = True
-        loop = self._in_process()
-        loop.call(lambda loop: loop.stop_motion("world reset: waiting for the operator"))
+        loop.call(on_loop.StopMotion("world reset: waiting for the operator"))
         self.daemon.events.publish(
             Kind.INFO,
             "operator",
@@ -336,8 +345,8 @@ class Services:
                 )
         finally:
             self._operator_asked = False
-        seq = loop.call(lambda loop: loop.resync("world reset by the operator"))
-        return pb.WorldResetReply(state_seq=seq, how="by the operator")
+        mark = loop.call(on_loop.Resync("world reset by the operator"))
+        return pb.WorldResetReply(state_seq=loop.published_by(mark), how="by the operator")
 
     def operator_done(self, request: pb.OperatorDoneRequest) -> pb.OperatorDoneReply:
         """The operator did what ``world/reset`` asked."""

@@ -45,21 +45,31 @@ import numpy as np
 
 from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.loop import MAX_TIMED, LoopError
-from controller.daemon.loop_process import Hello, LoopSettings
+from controller.daemon.loop_process import Hello, LoopSettings, StartCamera
 from controller.daemon.loop_requests import Describe
 from controller.daemon.modes import Mode
 from controller.daemon.ports import ReceivedStop, ReceivedTwist
-from controller.daemon.publishers import SkillPublisher, StatePublisher, WrenchPublisher
+from controller.daemon.publishers import (
+    GripperStatePublisher,
+    SkillPublisher,
+    StatePublisher,
+    WrenchPublisher,
+)
 from controller.daemon.skills.base import LiveState, SkillSpecError
 from controller.ipc import records
 from controller.ipc.records import MODES, get_text, put_text
 from controller.ipc.ring import RecordRing
 from drivers.arm import ArmState
+from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
+from drivers.errors import DeviceTimeoutError, DriverError
 from drivers.force_torque import WrenchSample
+from drivers.gripper import GripperState
 
 log = logging.getLogger(__name__)
 #: Records per ring: 1 s of state, and more commands than a tick drains.
 STATE_RING, SKILL_RING, COMMAND_RING = 1024, 64, 64
+#: Frames in the camera's ring: a publisher that falls 4 frames behind loses the oldest.
+CAMERA_RING = 4
 #: How long the loop process may take to open its devices and hold the arm [s] (the sim
 #: compiles its kernels on a fresh checkout).
 START_TIMEOUT_S = 120.0
@@ -88,6 +98,7 @@ class LoopProcess:
         self._rings = {
             "state": RecordRing.create(records.STATE, STATE_RING),
             "skill": RecordRing.create(records.SKILL, SKILL_RING),
+            "gripper": RecordRing.create(records.GRIPPER, SKILL_RING),
             "twist": RecordRing.create(records.COMMAND, COMMAND_RING),
             "stop": RecordRing.create(records.COMMAND, COMMAND_RING),
         }
@@ -101,13 +112,15 @@ class LoopProcess:
         self._send_lock = threading.Lock()
         self._timed: list[tuple[float, Callable[[], None]]] = []
         self._timed_lock = threading.Lock()
+        self._published = threading.Condition()
+        self._records_published = 0
         self.state_pub: StatePublisher | None = None
         self.wrench_pub: WrenchPublisher | None = None
         self.skill_pub: SkillPublisher | None = None
+        self.gripper_pub: GripperStatePublisher | None = None
         self.ended = ""
-        settings = LoopSettings(
-            **{**settings.__dict__, "rings": {k: r.name for k, r in self._rings.items()}}
-        )
+        rings = {k: r.name for k, r in self._rings.items()}
+        settings = LoopSettings(**{**settings.__dict__, "rings": rings, "parent_pid": os.getpid()})
         try:
             self._start(settings)
         except BaseException:
@@ -161,14 +174,22 @@ class LoopProcess:
             f"the loop process did not start (exit status {self.process.returncode})"
         )
 
+    def make_ring(self, role: str, dtype: np.dtype, capacity: int) -> RecordRing:
+        """Another ring, made (and at the end removed) by this process."""
+        ring = RecordRing.create(dtype, capacity)
+        self._rings[role] = ring
+        return ring
+
     def attach(
         self,
         state: StatePublisher,
         wrench: WrenchPublisher | None,
         skill: SkillPublisher,
+        gripper: GripperStatePublisher | None,
     ) -> None:
         """Publish from the rings from now on."""
         self.state_pub, self.wrench_pub, self.skill_pub = state, wrench, skill
+        self.gripper_pub = gripper
         threading.Thread(target=self._pump, name="loop-state", daemon=True).start()
 
     # -- what the services use of a ControlLoop ------------------------------------------------
@@ -213,6 +234,17 @@ class LoopProcess:
                 raise LoopError(f"{MAX_TIMED} actions already wait for a device time", "at_time_s")
             self._timed.append((time_s, action))
             self._timed.sort(key=lambda item: item[0])
+
+    def published_by(self, mark: int) -> int:
+        """The ``seq`` of a state published once the records before ``mark`` (a resync's
+        mark: the records written before it) were: every later state shows the new world."""
+        with self._published:
+            if not self._published.wait_for(
+                lambda: self._records_published >= mark, REPLY_MARGIN_S
+            ):
+                raise LoopError("the states before the resync were not published in time")
+            assert self.state_pub is not None
+            return self.state_pub.last_seq
 
     def describe(self) -> dict[str, Any]:
         described: dict[str, Any] = self.call(Describe())
@@ -331,8 +363,10 @@ class LoopProcess:
         """Publish every state record, and the skill records, as they come."""
         state_reader = self._rings["state"].reader()
         skill_reader = self._rings["skill"].reader()
+        gripper_reader = self._rings["gripper"].reader()
         states = np.zeros(64, records.STATE)
         skills = np.zeros(8, records.SKILL)
+        grippers = np.zeros(8, records.GRIPPER)
         last_ft = -1
         while not self.stopping.is_set():
             try:
@@ -341,9 +375,14 @@ class LoopProcess:
                 return
             while (count := skill_reader.read(skills).count) > 0:
                 self._publish_skills(skills[:count])
+            while (count := gripper_reader.read(grippers).count) > 0:
+                self._publish_grippers(grippers[:count])
             while (count := state_reader.read(states).count) > 0:
                 for k in range(count):
                     last_ft = self._publish_state(states[k], last_ft)
+                with self._published:
+                    self._records_published = state_reader.cursor
+                    self._published.notify_all()
 
     def _publish_state(self, r: np.void, last_ft: int) -> int:
         time_s = float(r["time_s"])
@@ -386,6 +425,20 @@ class LoopProcess:
         )
         return last_ft
 
+    def _publish_grippers(self, grippers: np.ndarray) -> None:
+        if self.gripper_pub is None:
+            return
+        for r in grippers:
+            self.gripper_pub.publish(
+                GripperState(
+                    float(r["time_s"]),
+                    float(r["width_m"]),
+                    float(r["max_width_m"]),
+                    bool(r["is_grasped"]),
+                    bool(r["is_moving"]),
+                )
+            )
+
     def _publish_skills(self, skills: np.ndarray) -> None:
         assert self.skill_pub is not None
         for r in skills:
@@ -399,3 +452,69 @@ class LoopProcess:
                 int(r["trials"]),
             )
             self.skill_pub.publish(float(r["time_s"]), get_text(r["id"]), get_text(r["type"]), live)
+
+
+class RingCamera(RgbdCamera):
+    """The loop process' camera as this process sees it: frames from the ring its camera
+    relay fills (``loop_process.StartCamera``). ``connect`` asks the relay to start; the
+    pose on the flange is known with the first frame.
+
+    Args:
+        loop: The loop process.
+        intrinsics, rate_hz: The camera's, from ``Hello``.
+    """
+
+    backend = "loop-relay"
+    #: How often ``read`` looks for a new frame [s]: a few ms on a 15–30 Hz stream.
+    POLL_S = 0.002
+
+    def __init__(self, loop: LoopProcess, intrinsics: CameraIntrinsics, rate_hz: float) -> None:
+        super().__init__()
+        self._loop = loop
+        self._intrinsics = intrinsics
+        self._rate_hz = rate_hz
+        self._dtype = records.frame_dtype(intrinsics.height, intrinsics.width)
+        self._ring = loop.make_ring("camera", self._dtype, CAMERA_RING)
+        self._reader = self._ring.reader()
+        self._buffer = np.zeros(1, self._dtype)
+        self._pose: np.ndarray | None = None
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self._intrinsics
+
+    @property
+    def rate_hz(self) -> float:
+        return self._rate_hz
+
+    @property
+    def flange_to_camera(self) -> np.ndarray:
+        if self._pose is None:
+            raise DriverError("the camera's pose is known with its first frame")
+        return self._pose
+
+    def _connect(self) -> None:
+        if not self._loop.call(StartCamera(self._ring.name)):
+            raise DriverError("the loop process has no camera to stream")
+
+    def _close(self) -> None:
+        return None
+
+    def _read(self, timeout_s: float) -> RgbdFrame:
+        deadline = time.monotonic() + timeout_s
+        while self._reader.read(self._buffer).count == 0:
+            if self._loop.ended:
+                raise DriverError(self._loop.ended)
+            if time.monotonic() > deadline:
+                raise DeviceTimeoutError(f"no frame within {timeout_s:g} s")
+            time.sleep(self.POLL_S)
+        r = self._buffer[0]
+        if self._pose is None:
+            self._pose = np.array(r["flange_to_camera"])
+        return RgbdFrame(
+            float(r["time_s"]),
+            int(r["sequence"]),
+            np.array(r["color"]),
+            np.array(r["depth"]),
+            self._intrinsics,
+        )

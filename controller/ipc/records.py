@@ -5,8 +5,11 @@
   published from, plus the loop's mode and skill, so the I/O process answers ``info`` and
   ``time`` without asking the loop.
 - ``SKILL``: an ECE skill's live state (``skill``), at most once per tick.
+- ``GRIPPER``: each state the gripper's poller reads (``gripper``).
 - ``COMMAND``: a streamed command decoded and checked by the I/O process (``cmd/twist``,
   ``cmd/stop``), read by the loop.
+- ``frame_dtype(h, w)``: an RGB-D frame, from the camera relay of the loop process to the
+  camera publisher of the I/O process.
 
 Strings are UTF-8 in fixed byte fields, cut at a character boundary where too long.
 """
@@ -58,6 +61,16 @@ SKILL = np.dtype(
     ]
 )
 
+GRIPPER = np.dtype(
+    [
+        ("time_s", "<f8"),
+        ("width_m", "<f8"),
+        ("max_width_m", "<f8"),
+        ("is_grasped", "u1"),
+        ("is_moving", "u1"),
+    ]
+)
+
 #: ``COMMAND["kind"]``.
 TWIST, STOP = 1, 2
 
@@ -75,6 +88,20 @@ COMMAND = np.dtype(
         ("text", "S2048"),  # a stop's reason (500 characters at most), or a refusal's
     ]
 )
+
+
+def frame_dtype(height: int, width: int) -> np.dtype:
+    """An RGB-D frame of ``height`` × ``width`` px (``drivers.camera.RgbdFrame``), with the
+    camera's pose on the flange (known once the camera is connected)."""
+    return np.dtype(
+        [
+            ("time_s", "<f8"),
+            ("sequence", "<i8"),
+            ("color", "u1", (height, width, 3)),
+            ("depth", "<u2", (height, width)),
+            ("flange_to_camera", "<f8", (4, 4)),
+        ]
+    )
 
 
 def put_text(value: str, size: int) -> bytes:

@@ -20,6 +20,8 @@ PC's); the sequence words make a torn record detectable, never silently used.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.shared_memory import SharedMemory
 
@@ -150,6 +152,18 @@ class RecordRing:
         self._written[0] = n + 1
         self._next = n + 1
         return n
+
+    @contextmanager
+    def writing(self) -> Iterator[np.void]:
+        """The next record's slot, to fill field by field in place (for big records: one
+        copy fewer than ``write``); it counts as written when the block ends."""
+        n = self._next
+        i = n % self.capacity
+        self._seq[i] = 2 * n + 1  # odd: being written
+        yield self._records[i]
+        self._seq[i] = 2 * n + 2
+        self._written[0] = n + 1
+        self._next = n + 1
 
     def reader(self, from_start: bool = False) -> RingReader:
         """A reader that gets the records written from now on (``from_start``: from the

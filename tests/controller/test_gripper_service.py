@@ -56,7 +56,7 @@ def run(service: GripperService, command: GripperCommand) -> tuple[bool, dict[st
 
 def test_a_failing_command_with_an_unreadable_state_is_still_answered() -> None:
     gripper = FlakyGripper().connect()
-    service = GripperService(gripper, ListOutput(), rate_hz=200.0)
+    service = GripperService(gripper, lambda state: None, rate_hz=200.0)
     try:
         gripper.fail_next, gripper.unreadable = True, True
         ok, state, error = run(service, GripperCommand("move", width_m=0.04))

@@ -63,6 +63,17 @@ def test_a_reader_takes_at_most_what_its_buffer_holds_and_the_rest_next_time(
     assert out["n"][:2].tolist() == [4, 5]
 
 
+def test_a_record_filled_in_place_is_read_only_once_the_block_ends(ring: RecordRing) -> None:
+    reader = ring.reader()
+    out = np.zeros(4, RECORD)
+    with ring.writing() as slot:
+        slot["n"] = 7
+        slot["q"] = 7.0
+        assert reader.read(out).count == 0  # half written: not handed out
+    got = reader.read(out)
+    assert got.count == 1 and out["n"][0] == 7 and out["q"][0].tolist() == [7.0] * 7
+
+
 def test_latest_is_the_newest_whole_record(ring: RecordRing) -> None:
     reader = ring.reader()
     one = np.zeros((), RECORD)

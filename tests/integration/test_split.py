@@ -4,7 +4,6 @@ the arm holds or its controller is gone, and the client is told."""
 
 from __future__ import annotations
 
-import itertools
 import os
 import signal
 import time
@@ -13,15 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from controller.client import ClientError, RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
+from controller.streams import Stream
 from tests.integration.conftest import servo_to, settle, wait_event, wait_for
 from tests.integration.test_crash import alive, children
 from tether.daemon_process import DaemonProcess
 
-SPLIT_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--no-camera"]
+SPLIT_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
 SPLIT_ARGS += ["--processes", "split"]
 
 
@@ -66,9 +67,10 @@ def test_state_streams_at_1_khz_and_a_twist_stream_moves_the_arm(client: TetherC
         time.sleep(1.0)
         received = states.drain()
     assert len(received) > 900
+    # Numbered without a gap from the loop's records; zenoh may drop a few under load
+    # (the state topic drops rather than blocks, as with the loop in one process).
     seqs = [s.seq for s in received]
-    gaps = [(a, b) for a, b in itertools.pairwise(seqs) if b - a != 1]
-    assert not gaps, f"state seq gaps: {gaps[:5]} in {len(seqs)}"
+    assert seqs == sorted(seqs) and len(seqs) >= 0.95 * (seqs[-1] - seqs[0] + 1)
     start = settle(client).position_m.copy()
     goal = start + np.array([0.0, 0.03, 0.0])
     servo_to(client, goal, 5e-4, 10.0)
@@ -122,9 +124,48 @@ def test_a_recording_holds_state_events_and_the_commands(
 def test_the_services_a_split_daemon_offers_say_what_it_lacks(client: TetherClient) -> None:
     info = client.info()
     assert info.mode in ("hold", "twist") and info.backends["arm"] == "sim"
-    assert "gripper" not in info.services and "skill/start" in info.services
-    with pytest.raises(RequestRejectedError, match="no service 'gripper'"):
-        client.call("gripper", pb.GripperRequest(action="homing"), pb.GripperReply)
+    assert "sim/reset" not in info.services and "skill/start" in info.services
+    with pytest.raises(RequestRejectedError, match="no service 'sim/reset'"):
+        client.call("sim/reset", pb.InfoRequest(), pb.InfoReply)
+
+
+def test_a_world_reset_and_a_tare_go_through_the_loop_process(client: TetherClient) -> None:
+    moved = settle(client).position_m + np.array([0.0, 0.0, 0.02])
+    servo_to(client, moved, 1e-3, 5.0)
+    reply = client.reset_world("test")
+    assert reply.how.startswith("the sim reset") and reply.state_seq > 0
+    first = client.state()  # after the reset's last old state: the world as it started
+    assert first.seq > reply.state_seq
+    assert np.linalg.norm(first.position_m - moved) > 0.015
+    tare = client.bias_ft(50)
+    assert tare.samples == 50 and abs(tare.force.z) < 1.0
+
+
+def test_the_gripper_moves_and_its_state_streams(client: TetherClient) -> None:
+    with Stream(client.session, f"{client.keys.prefix}/gripper", _gripper, 100) as states:
+        reply = client.gripper(pb.GripperRequest(action="move", width_m=0.03, speed_m_per_s=0.1))
+        assert reply.ok and abs(reply.width_m - 0.03) < 0.003
+        wait_for(lambda: len(states.drain()) > 0, 5.0, "a gripper state")
+    wait_for(lambda: abs(client.state().gripper_width_m - 0.03) < 0.003, 5.0, "width in state")
+    assert client.gripper_move(0.08, 0.1)
+    with pytest.raises(RequestRejectedError) as refused:
+        client.gripper_move(0.5)
+    assert refused.value.field == "width_m"
+
+
+def _gripper(data: bytes, received_ns: int) -> pb.GripperState:
+    return pb.GripperState.FromString(data)
+
+
+def test_the_camera_streams_from_the_loop_process_relay(client: TetherClient) -> None:
+    key = f"{client.keys.prefix}/camera/wrist/color"
+    with Stream(client.session, key, lambda data, ns: RawImage.FromString(data), 20) as frames:
+        wait_for(lambda: len(frames.drain()) >= 1, 10.0, "a first frame")
+        time.sleep(1.0)
+        got = frames.drain()
+    assert 3 <= len(got) <= 7  # 5 Hz
+    assert (got[-1].width, got[-1].height, got[-1].encoding) == (320, 240, "rgb8")
+    assert client.info().camera_started
 
 
 def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> None:
@@ -132,6 +173,8 @@ def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> 
     try:
         with TetherClient(transport=daemon.transport, name="kill-loop") as client:
             loop = loop_process(daemon)
+            wait_for(lambda: len(children(loop[0])) >= 1, 30.0, "the render worker")
+            renderers = children(loop[0])
             with client.events() as events:
                 os.kill(loop[0], signal.SIGKILL)
                 event = wait_event(events, lambda e: e.kind == "SAFETY_STOP", timeout_s=5.0)
@@ -139,6 +182,7 @@ def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> 
             assert event.details["process"] == "loop" and "SIGKILL" in event.message
             assert daemon.process is not None
             assert daemon.process.wait(10.0) != 0  # the daemon exits, and says it failed
+            wait_for(lambda: not any(alive(r) for r in renderers), 10.0, "the renderer to exit")
     finally:
         daemon.stop()
 

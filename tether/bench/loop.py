@@ -66,8 +66,12 @@ def _ratios(
             return None
         return round(value / reference, 2)
 
+    sensors = rig_tick.get("with_sensors") or {}
     return {
         "work_p50_over_rig_tick_p50": over(report["work_us"]["p50"], rig_tick["tick"]["p50"]),
+        "work_p50_over_sensor_rig_tick_p50": over(
+            report["work_us"]["p50"], sensors.get("tick", {}).get("p50")
+        ),
         "late_fraction_over_floor": over(report["late_fraction"], floor["late_fraction"]),
         "jitter_p99_over_floor": over(report["jitter_us"]["p99"], floor["jitter_us_p99"]),
     }
@@ -82,8 +86,6 @@ def run_loop_bench(
     switch_interval_us: float = 200.0,
     processes: str = "one",
 ) -> dict[str, object]:
-    if camera and processes == "split":
-        raise ValueError("--camera: the split daemon has no camera yet; use --processes one")
     args = [
         "--processes",
         processes,

@@ -4,6 +4,12 @@ the control law (a Cartesian hold) and ``write_once``. ``tether bench loop`` run
 process of its own beside the host floor, so the daemon's work per tick can be read as a
 ratio of what the rig itself needs, on the same host in the same run.
 
+Measured twice: the arm alone (``tick``, the reference the targets name), and the rig as the
+daemon opens it (``with_sensors``: the gripper and the F/T sensor on the same world, the
+sensor read each tick). The sensor's own physics (the constraint forces it measures) runs
+inside ``read_once``, and the daemon reads and rotates each sample, so that rig is what the
+daemon's tick has around it.
+
 Run as ``python -m tether.bench.rig_tick [ticks]``; prints one JSON object.
 """
 
@@ -12,27 +18,47 @@ from __future__ import annotations
 import json
 import sys
 import time
+from contextlib import ExitStack
 
 import numpy as np
 
 from controller.laws import CartesianImpedance, ModelTerms
 from drivers.arm import ControlMode, TorqueCommand
+from drivers.errors import DeviceTimeoutError
 from sim.backends.arm import SimArm
+from sim.backends.force_torque import SimForceTorque
+from sim.backends.gripper import SimGripper
 
 PHASES = ("read", "model", "law", "write")
 WARM_UP_TICKS = 200  # the compiled kernels load on their first calls
 
 
 def measure_rig_tick(ticks: int = 3000) -> dict[str, object]:
-    """Time ``ticks`` ticks of the empty rig at fast pace; p50 and p99 [µs] per phase."""
+    """Time ``ticks`` ticks of the empty rig at fast pace, the arm alone and with the
+    daemon's sensors; p50 and p99 [µs] per phase."""
+    arm_only = _measure(ticks, sensors=False)
+    return {**arm_only, "with_sensors": _measure(ticks, sensors=True)}
+
+
+def _measure(ticks: int, sensors: bool) -> dict[str, object]:
     times = np.empty((ticks, len(PHASES) + 1))
-    with SimArm(world="bench-rig-tick", scene="empty", pace="fast", seed=0) as arm:
+    world = f"bench-rig-tick-{'sensors' if sensors else 'arm'}"
+    with ExitStack() as stack:
+        arm = stack.enter_context(SimArm(world=world, scene="empty", pace="fast", seed=0))
+        sensor = stack.enter_context(SimForceTorque(world=world)) if sensors else None
+        if sensors:
+            stack.enter_context(SimGripper(world=world))
         law = CartesianImpedance()
         target = arm.read_state().ee_pose.copy()
         arm.start_control(ControlMode.TORQUE)
         for i in range(-WARM_UP_TICKS, ticks):
             t0 = time.perf_counter()
             state = arm.read_once()
+            if sensor is not None:
+                try:
+                    sensor.read(timeout_s=0.0)
+                except DeviceTimeoutError:
+                    pass
             t1 = time.perf_counter()
             terms = ModelTerms.of(arm.model, state)
             t2 = time.perf_counter()
