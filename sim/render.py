@@ -177,9 +177,14 @@ class RenderWorker:
 
     def poll(self) -> tuple[float, NDArray[np.uint8], NDArray[np.uint16]] | None:
         """The finished frame (capture time, colour, depth) if one is ready, else None."""
-        if not self.busy or not self._done.poll(0):
+        if not self.busy:
             return None
-        self._done.recv_bytes()
+        try:
+            if not self._done.poll(0):
+                return None
+            self._done.recv_bytes()
+        except (EOFError, OSError):  # the worker died mid-frame: ``alive`` says so
+            return None
         self.busy = False
         return float(self._state[0]), self._color.copy(), self._depth.copy()
 

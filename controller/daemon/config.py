@@ -33,7 +33,9 @@ class DaemonConfig:
     lease_lapse_s: How long the command lease lasts after its holder's last command [s]
         (docs/protocol.md, "The command lease").
     record_dir: The recordings folder: requests name files in it, and nothing else.
-    realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone).
+    realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone;
+        None: the layout's default, none in one process and ``loop_process.FIFO_PRIORITY``
+        for the loop process when the arm paces it in real time).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
         how long another thread may keep the interpreter lock when the loop wants it.
     processes: ``one``: the loop on the daemon's main thread; ``split``: the loop in a
@@ -52,7 +54,7 @@ class DaemonConfig:
     default_deadline_s: float = DEFAULT_DEADLINE_S
     lease_lapse_s: float = DEFAULT_LAPSE_S
     record_dir: Path = field(default_factory=default_record_dir)
-    realtime_priority: int = 0
+    realtime_priority: int | None = None
     switch_interval_s: float = 0.0002
     processes: str = "one"
 
@@ -72,7 +74,7 @@ class DaemonConfig:
             raise ValueError(
                 f"lease_lapse_s: {self.lease_lapse_s} outside [{MIN_LAPSE_S}, {MAX_LAPSE_S}]"
             )
-        if not 0 <= self.realtime_priority <= 99:
+        if self.realtime_priority is not None and not 0 <= self.realtime_priority <= 99:
             raise ValueError(f"realtime_priority: {self.realtime_priority} outside [0, 99]")
         if self.processes not in PROCESSES:
             raise ValueError(f"processes: {self.processes!r} is not one of {PROCESSES}")

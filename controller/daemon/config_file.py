@@ -22,7 +22,7 @@ every device in ``[backend]``. The other sections::
     wrench_decimation = 1
     gripper_rate_hz = 50.0
     default_deadline_ms = 100.0
-    realtime_priority = 0      # SCHED_FIFO priority (0: leave the scheduler alone)
+    realtime_priority = 0      # SCHED_FIFO priority (0: none; unset: 50 for a split loop)
     switch_interval_us = 200.0
     processes = "one"          # "split": the loop in a process of its own
 
@@ -53,6 +53,7 @@ from typing import Annotated, Any, ClassVar, Literal
 from pydantic import Field
 
 from controller.daemon.config import DaemonConfig, DeviceChoice
+from controller.daemon.devices import DAEMON_SECTIONS, hardware_tables
 from controller.daemon.plugins import load_plugin
 from controller.daemon.safety import SafetyConfig, WorkspaceBox
 from controller.protocol.keys import Keys
@@ -64,7 +65,6 @@ from drivers.schema import Finite, Flag, Integer, Model, Text, limits, validate
 from drivers.spec_error import read_toml
 
 #: The sections that belong to the daemon, not to the devices.
-DAEMON_SECTIONS = ("backend", "safety", "loop", "control", "recording", "transport")
 Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
@@ -169,12 +169,6 @@ def load_daemon_file(path: str | Path) -> DaemonFile:
             path,
         )
     return DaemonFile(path, sections, has_devices)
-
-
-def hardware_tables(path: Path) -> dict[str, Any]:
-    """The robot.toml part of a daemon file: everything but the daemon's sections."""
-    data = read_toml(path, ConfigError)
-    return {k: v for k, v in data.items() if k not in DAEMON_SECTIONS}
 
 
 @dataclass(frozen=True)

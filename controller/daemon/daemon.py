@@ -458,9 +458,14 @@ class Daemon:
                 "loop_pid": hello.pid,
             },
         )
+        # Here too a thread that wakes (a command's callback) should get the interpreter
+        # lock from the publisher thread quickly: it is on its way to the loop.
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(self.config.switch_interval_s)
         try:
             loop.run()
         finally:
+            sys.setswitchinterval(interval)
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         if loop.ended and "exit 0" not in loop.ended:
@@ -482,7 +487,7 @@ class Daemon:
         self.loop.request_stop()
 
     def _raise_priority(self) -> int:
-        priority = self.config.realtime_priority
+        priority = self.config.realtime_priority or 0
         if priority <= 0:
             return 0
         try:

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from controller.daemon.plugins import DaemonPlugin
 from drivers.arm import Arm
@@ -22,8 +23,18 @@ from drivers.device import Device
 from drivers.force_torque import ForceTorqueSensor
 from drivers.gripper import Gripper
 from drivers.registry import backends, create
+from drivers.spec_error import read_toml
 
 KINDS = ("arm", "gripper", "force_torque", "camera")
+#: The sections of a daemon file that are the daemon's own, not devices
+#: (``controller.daemon.config_file``).
+DAEMON_SECTIONS = ("backend", "safety", "loop", "control", "recording", "transport")
+
+
+def hardware_tables(path: Path) -> dict[str, Any]:
+    """The robot.toml part of a daemon file: everything but the daemon's sections."""
+    data = read_toml(path, ConfigError)
+    return {k: v for k, v in data.items() if k not in DAEMON_SECTIONS}
 
 
 @dataclass(frozen=True)
@@ -89,10 +100,6 @@ def _construct(
 def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], str | None]:
     """The devices of a daemon file's device tables (a robot.toml, ``drivers.config``)."""
     try:
-        # Read here, not at import: the TOML model belongs to the daemon's configuration,
-        # which the loop process does not load without a robot.toml.
-        from controller.daemon.config_file import hardware_tables  # noqa: PLC0415
-
         config = parse_hardware_config(hardware_tables(path), str(path))
     except ConfigError as exc:
         raise ConfigError(exc.field, exc.reason, path) from None

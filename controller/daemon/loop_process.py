@@ -32,7 +32,7 @@ import signal
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, is_dataclass
 from multiprocessing.connection import Connection
 from queue import SimpleQueue
 from typing import Any
@@ -74,6 +74,10 @@ REQUEST_THREADS = 4
 WIRE_MODULES = ("zenoh", "google", "mcap", "mcap_protobuf", "foxglove_schemas_protobuf")
 _MODE_CODES = {mode: code for code, mode in enumerate(MODES)}
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: SCHED_FIFO priority of the loop when the settings leave it to the layout: above every
+#: normal thread of the host, below the kernel's own real-time work (its interrupt threads
+#: run at 50 on a PREEMPT_RT kernel, and the loop must not hold them off).
+FIFO_PRIORITY = 49
 
 
 @dataclass(frozen=True)
@@ -86,7 +90,9 @@ class LoopSettings:
         safety: The safety layer's limits.
         default_deadline_s: How long a requested twist mode waits for a first twist [s].
         lease_lapse_s: The command lease's lapse [s].
-        realtime_priority: SCHED_FIFO priority of the loop thread (0: none).
+        realtime_priority: SCHED_FIFO priority of the loop thread (0: none; None:
+            ``FIFO_PRIORITY`` when the arm paces the loop in real time, none otherwise: a
+            loop at fast pace would take its core whole).
         switch_interval_s: The interpreter's switch interval while the loop runs [s].
         gripper_rate_hz: How often the gripper's state is read [Hz].
         identity_in_key: Twists name their sender in the key (mutual TLS).
@@ -100,7 +106,7 @@ class LoopSettings:
     safety: SafetyConfig
     default_deadline_s: float
     lease_lapse_s: float
-    realtime_priority: int
+    realtime_priority: int | None
     switch_interval_s: float
     gripper_rate_hz: float
     identity_in_key: bool
@@ -418,6 +424,17 @@ class ResetWorld(OffLoop):
         return result
 
 
+@dataclass(frozen=True)
+class ArmLoopReport(OffLoop):
+    """The arm's own report of its control loop, where it keeps one (libfranka's rate and
+    command success, ``FrankaArm.loop_report``), as a dict; None otherwise."""
+
+    def run(self, host: LoopHost) -> dict[str, Any] | None:
+        report = getattr(host.devices.arm, "loop_report", None)
+        value = None if report is None else report()
+        return asdict(value) if is_dataclass(value) and not isinstance(value, type) else None
+
+
 class RingGripper:
     """The gripper poller's states into the ``GRIPPER`` ring (the poller's thread)."""
 
@@ -533,15 +550,15 @@ def _signal_on_parent_death(signum: int, parent_pid: int) -> None:
         os.kill(os.getpid(), signum)
 
 
-def _enter_realtime(settings: LoopSettings) -> int:
+def _enter_realtime(priority: int, switch_interval_s: float) -> int:
     """Keep the collector out of the ticks (it would pause the loop for milliseconds), make
     other threads hand the interpreter lock back quickly, and ask for SCHED_FIFO. Returns
     the priority granted (0: none)."""
     gc.collect()
     gc.freeze()
     gc.disable()
-    sys.setswitchinterval(settings.switch_interval_s)
-    return _raise_priority(settings.realtime_priority)
+    sys.setswitchinterval(switch_interval_s)
+    return _raise_priority(priority)
 
 
 def _raise_priority(priority: int) -> int:
@@ -627,7 +644,10 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             signal.signal(signum, lambda signum, frame: loop.request_stop())
         _signal_on_parent_death(signal.SIGUSR1, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
-        hello = _hello(devices, plugin, _enter_realtime(settings))
+        priority = settings.realtime_priority
+        if priority is None:
+            priority = FIFO_PRIORITY if devices.arm.real_time else 0
+        hello = _hello(devices, plugin, _enter_realtime(priority, settings.switch_interval_s))
         outputs.queue.put(("hello", hello))
         started = True
         threading.Thread(

@@ -59,6 +59,7 @@ class SimCamera(RgbdCamera):
         self._pending: deque[tuple[float, NDArray[np.uint8], NDArray[np.uint16]]] = deque()
         self._new_frame = threading.Condition()
         self._sequence = 0
+        self._restarting = False
         self.dropped_frames = 0
 
     @property
@@ -96,8 +97,12 @@ class SimCamera(RgbdCamera):
         self._pending.clear()
         self._next_capture = float(self._world.data.time)
         if reloaded:  # the renderer holds a copy of the old model
-            self._worker.close()
-            self._start_worker()
+            self._restarting = True  # a renderer closed on purpose has not died
+            try:
+                self._worker.close()
+                self._start_worker()
+            finally:
+                self._restarting = False
 
     def _start_worker(self) -> None:
         world = self._world
@@ -151,9 +156,10 @@ class SimCamera(RgbdCamera):
         last = self._frame.sequence if self._frame is not None else 0
         with self._new_frame:
             while self._frame is None or self._frame.sequence == last:
+                if not self._worker.alive and not self._restarting:  # gone: not just late
+                    raise DeviceConnectionError("the sim camera's renderer died")
                 remaining = deadline - time.perf_counter()
-                if remaining <= 0 or not self._worker.alive:
-                    reason = "renderer died" if not self._worker.alive else f"within {timeout_s} s"
-                    raise DeviceTimeoutError(f"no camera frame {reason}")
+                if remaining <= 0:
+                    raise DeviceTimeoutError(f"no camera frame within {timeout_s} s")
                 self._new_frame.wait(min(remaining, 0.05))
             return self._frame

@@ -200,3 +200,23 @@ def test_killing_the_io_process_makes_the_loop_hold_end_control_and_exit() -> No
                 client.info()
     finally:
         daemon.stop()
+
+
+def test_killing_the_camera_renderer_is_reported_and_the_arm_holds_on() -> None:
+    daemon = DaemonProcess(SPLIT_ARGS).start()
+    try:
+        with TetherClient(transport=daemon.transport, name="kill-camera") as client:
+            loop = loop_process(daemon)
+            wait_for(lambda: len(children(loop[0])) >= 1, 30.0, "the render worker")
+            renderer = next(c for c in children(loop[0]) if "spawn_main" in _cmdline(c[0]))
+            with client.events() as events:
+                os.kill(renderer[0], signal.SIGKILL)
+                event = wait_event(events, lambda e: e.source == "camera", timeout_s=10.0)
+            assert "renderer died" in event.message
+            before = client.state()
+            time.sleep(0.5)
+            after = client.state()
+            assert after.mode == "hold" and after.time_s > before.time_s + 0.4
+            assert alive(loop)
+    finally:
+        daemon.stop()

@@ -9,12 +9,21 @@ from __future__ import annotations
 import shutil
 import socket
 import subprocess
+import tempfile
+import threading
 import time
 from dataclasses import asdict
+from pathlib import Path
 from typing import Any
 
+from controller.daemon.config import DaemonConfig, DeviceChoice
+from controller.daemon.daemon import Daemon
+from controller.daemon.loop_process import ArmLoopReport
+from controller.daemon.split import LoopProcess
+from controller.transport import TransportConfig
 from drivers.franka.arm import FrankaArm
 from drivers.franka.bench import run_hold_benchmark
+from tether.daemon_process import free_endpoint
 
 FRANKY_SIM_PORT = 1337  # libfranka's command port, which franky-sim serves
 STARTUP_TIMEOUT_S = 60.0
@@ -31,20 +40,27 @@ def _wait_for_port(host: str, port: int, timeout_s: float) -> None:
     raise OSError(f"nothing listens on {host}:{port} after {timeout_s:g} s")
 
 
-def run_franka_loop_bench(seconds: float, robot_ip: str, start_franky_sim: bool) -> dict[str, Any]:
-    server = None
-    if start_franky_sim:
-        exe = shutil.which("franky-sim")
-        if exe is None:
-            raise OSError("--franky-sim: the franky-sim command is missing (pip install '.[real]')")
-        server = subprocess.Popen(
-            [exe, "-s", "mujoco", "--hostname", robot_ip],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
+def _start_franky_sim(robot_ip: str) -> subprocess.Popen[bytes]:
+    exe = shutil.which("franky-sim")
+    if exe is None:
+        raise OSError("--franky-sim: the franky-sim command is missing (pip install '.[real]')")
+    server = subprocess.Popen(
+        [exe, "-s", "mujoco", "--hostname", robot_ip],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
-        if server is not None:
-            _wait_for_port(robot_ip, FRANKY_SIM_PORT, STARTUP_TIMEOUT_S)
+        _wait_for_port(robot_ip, FRANKY_SIM_PORT, STARTUP_TIMEOUT_S)
+    except OSError:
+        server.terminate()
+        server.wait(10)
+        raise
+    return server
+
+
+def run_franka_loop_bench(seconds: float, robot_ip: str, start_franky_sim: bool) -> dict[str, Any]:
+    server = _start_franky_sim(robot_ip) if start_franky_sim else None
+    try:
         with FrankaArm(robot_ip=robot_ip, realtime="ignore") as arm:
             report = run_hold_benchmark(arm, seconds)
     finally:
@@ -52,3 +68,96 @@ def run_franka_loop_bench(seconds: float, robot_ip: str, start_franky_sim: bool)
             server.terminate()
             server.wait(10)
     return {"benchmark": "loop", "backend": "franka", "robot_ip": robot_ip, **asdict(report)}
+
+
+def run_franka_daemon_bench(
+    seconds: float, robot_ip: str, start_franky_sim: bool, processes: str
+) -> dict[str, Any]:
+    """The franka backend through the daemon (``--processes one`` or ``split``), holding,
+    with a 1 kHz counter thread in the daemon's own process: the share of its 1 ms slots it
+    kept says how much of the interpreter lock the loop leaves to the daemon's other
+    threads (in one process, pylibfranka holds it inside ``read_once``)."""
+    server = _start_franky_sim(robot_ip) if start_franky_sim else None
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            robot_toml = Path(tmp) / "robot.toml"
+            robot_toml.write_text(
+                f'robot = "panda"\n[arm]\nbackend = "franka"\nrobot_ip = "{robot_ip}"\n'
+                'realtime = "ignore"\n'
+            )
+            config = DaemonConfig(
+                devices=DeviceChoice(hardware_config=robot_toml, camera=False),
+                transport=TransportConfig.from_args(None, [free_endpoint()], [], False),
+                record_dir=Path(tmp),
+                processes=processes,
+            )
+            return {"processes": processes, **_hold_through_daemon(config, seconds)}
+    finally:
+        if server is not None:
+            server.terminate()
+            server.wait(10)
+
+
+def _hold_through_daemon(config: DaemonConfig, seconds: float) -> dict[str, Any]:
+    daemon = Daemon(config)
+    daemon.start()
+    counter = SlotCounter()
+    report: dict[str, Any] = {}
+
+    def finish() -> None:
+        report["loop"] = _arm_report(daemon)
+        counter.stop()
+        daemon.stop()
+
+    try:
+        threading.Thread(target=counter.run, name="counter", daemon=True).start()
+        threading.Timer(seconds, finish).start()
+        daemon.run()  # on this (the main) thread, as `tether controller` does
+    finally:
+        daemon.close()
+    return {"counter": counter.report(), **report}
+
+
+def _arm_report(daemon: Daemon) -> dict[str, Any] | None:
+    """The franka arm's loop report (rate, command success), from whichever process."""
+    loop = daemon.loop
+    if isinstance(loop, LoopProcess):
+        report: dict[str, Any] | None = loop.call(ArmLoopReport())
+        return report
+    arm = daemon.devices.arm
+    return asdict(arm.loop_report()) if isinstance(arm, FrankaArm) else None
+
+
+class SlotCounter:
+    """A thread's 1 kHz schedule: it sleeps to each 1 ms slot and counts the slots it woke
+    within (a slot it overran is lost, and the schedule moves on)."""
+
+    PERIOD_S = 0.001
+
+    def __init__(self) -> None:
+        self._stopping = threading.Event()
+        self.kept = 0
+        self.slots = 0
+
+    def run(self) -> None:
+        began = time.perf_counter()
+        slot = 0
+        while not self._stopping.is_set():
+            slot += 1
+            due = began + slot * self.PERIOD_S
+            delay = due - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            late = time.perf_counter() - due
+            if late < self.PERIOD_S:
+                self.kept += 1
+            else:  # overran: the slots it slept through are lost
+                slot += int(late / self.PERIOD_S)
+            self.slots = slot
+
+    def stop(self) -> None:
+        self._stopping.set()
+
+    def report(self) -> dict[str, float | int]:
+        kept = self.kept / self.slots if self.slots else float("nan")
+        return {"slots": self.slots, "kept": self.kept, "kept_fraction": round(kept, 4)}

@@ -82,7 +82,7 @@ def run_loop_bench(
     camera: bool = False,
     record: bool = True,
     slow_subscriber: bool = True,
-    realtime_priority: int = 0,
+    realtime_priority: int | None = None,
     switch_interval_us: float = 200.0,
     processes: str = "one",
 ) -> dict[str, object]:
@@ -91,8 +91,7 @@ def run_loop_bench(
         processes,
         "--pace",
         "realtime",
-        "--realtime-priority",
-        str(realtime_priority),
+        *(() if realtime_priority is None else ("--realtime-priority", str(realtime_priority))),
         "--switch-interval-us",
         str(switch_interval_us),
     ]

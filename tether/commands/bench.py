@@ -20,13 +20,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     loop.add_argument("--camera", action="store_true", help="render and publish the camera too")
     loop.add_argument("--no-record", action="store_true", help="without a recording")
     loop.add_argument("--no-slow-subscriber", action="store_true", help="without the slow one")
-    loop.add_argument("--realtime-priority", type=int, default=0, help="SCHED_FIFO (0: off)")
+    loop.add_argument(
+        "--realtime-priority",
+        type=int,
+        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off in one process, "
+        "49 for a split loop)",
+    )
     loop.add_argument("--switch-interval-us", type=float, default=200.0)
     loop.add_argument(
         "--processes",
         choices=("one", "split"),
-        default="one",
-        help="the daemon's layout (tether controller --processes)",
+        help="the daemon's layout (tether controller --processes; default one). With "
+        "--backend franka: hold through the daemon, with a 1 kHz counter thread beside it",
     )
     loop.add_argument("--json", action="store_true", help="print one JSON object")
     loop.add_argument(
@@ -125,6 +130,14 @@ def _run_loop(args: argparse.Namespace) -> int:
     from tether.bench.loop import run_loop_bench
 
     _check_seconds(args.seconds)
+    if args.backend == "franka" and args.processes is not None:
+        from tether.bench.franka import run_franka_daemon_bench
+
+        result = run_franka_daemon_bench(
+            args.seconds, args.robot_ip, args.franky_sim, args.processes
+        )
+        _print(result, args.json)
+        return 0
     if args.backend == "franka":
         from tether.bench.franka import run_franka_loop_bench
 
@@ -136,7 +149,7 @@ def _run_loop(args: argparse.Namespace) -> int:
         record=not args.no_record,
         slow_subscriber=not args.no_slow_subscriber,
         realtime_priority=args.realtime_priority,
-        processes=args.processes,
+        processes=args.processes or "one",
         switch_interval_us=args.switch_interval_us,
     )
     _print(result, args.json)

@@ -1,0 +1,27 @@
+"""The render worker's death is the camera's to report: a worker killed in the middle of a
+frame makes ``poll`` find nothing and ``alive`` false; it never raises into the physics step
+(where it used to end the loop after a burst of internal errors)."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+from sim.render import RenderConfig, RenderWorker
+from sim.rig.names import RigNames
+from sim.world import SimWorld
+
+
+def test_a_worker_killed_mid_frame_is_seen_dead_not_raised() -> None:
+    world = SimWorld("empty", "fast", seed=0)
+    worker = RenderWorker(world.model, RenderConfig(RigNames.CAMERA, 64, 48))
+    try:
+        d = world.data
+        assert worker.request(0.0, d.qpos, d.mocap_pos, d.mocap_quat)  # busy from here
+        os.kill(worker._process.pid, signal.SIGKILL)
+        worker._process.join(5.0)
+        assert worker.poll() is None
+        assert not worker.alive
+        assert not worker.request(0.001, d.qpos, d.mocap_pos, d.mocap_quat)
+    finally:
+        worker.close()
