@@ -18,7 +18,9 @@ def test_a_worker_killed_mid_frame_is_seen_dead_not_raised() -> None:
     try:
         d = world.data
         assert worker.request(0.0, d.qpos, d.mocap_pos, d.mocap_quat)  # busy from here
-        os.kill(worker._process.pid, signal.SIGKILL)
+        pid = worker._process.pid
+        assert pid is not None
+        os.kill(pid, signal.SIGKILL)
         worker._process.join(5.0)
         assert worker.poll() is None
         assert not worker.alive
