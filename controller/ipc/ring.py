@@ -19,10 +19,12 @@ PC's); the sequence words make a torn record detectable, never silently used.
 
 from __future__ import annotations
 
+import sys
 import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from multiprocessing import resource_tracker
 from multiprocessing.shared_memory import SharedMemory
 
 import numpy as np
@@ -112,6 +114,10 @@ class RecordRing:
             shm = SharedMemory(name=name)
         except FileNotFoundError:
             raise RingError(f"{name}: no such shared-memory ring") from None
+        # Before 3.13 attaching registers the block with this process' resource tracker,
+        # which would remove it when this process ends, under its creator's feet.
+        if sys.version_info < (3, 13):
+            resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
         try:
             if shm.size < HEADER.itemsize:
                 raise RingError(f"{name}: {shm.size} bytes, too small for a ring's header")
