@@ -14,14 +14,18 @@ def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
     tick = result["tick"]
     assert all(0 < p["p50"] <= p["p99"] for p in [*phases, tick])  # type: ignore[index]
     assert tick["p50"] >= max(p["p50"] for p in phases)  # type: ignore[index]
+    sensors = result["with_sensors"]  # the rig as the daemon opens it: F/T and gripper too
+    assert sensors["ticks"] == 200  # type: ignore[index]
+    assert sensors["tick"]["p50"] > 0  # type: ignore[index]
 
 
 def test_ratios_are_the_daemons_numbers_over_the_same_runs_references() -> None:
     report = {"work_us": {"p50": 300.0}, "late_fraction": 0.004, "jitter_us": {"p99": 50.0}}
     floor = {"late_fraction": 0.002, "jitter_us_p99": 0.5}
-    rig_tick = {"tick": {"p50": 120.0}}
+    rig_tick = {"tick": {"p50": 120.0}, "with_sensors": {"tick": {"p50": 200.0}}}
     assert _ratios(report, floor, rig_tick) == {
         "work_p50_over_rig_tick_p50": 2.5,
+        "work_p50_over_sensor_rig_tick_p50": 1.5,
         "late_fraction_over_floor": 2.0,
         "jitter_p99_over_floor": 100.0,
     }

@@ -35,7 +35,7 @@ class DaemonConfig:
     record_dir: The recordings folder: requests name files in it, and nothing else.
     realtime_priority: SCHED_FIFO priority for the loop thread (0: leave the scheduler alone;
         None: the layout's default, none in one process and ``loop_process.FIFO_PRIORITY``
-        for the loop process when the arm paces it in real time).
+        for the loop process of real devices that pace it).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
         how long another thread may keep the interpreter lock when the loop wants it.
     processes: ``one``: the loop on the daemon's main thread; ``split``: the loop in a

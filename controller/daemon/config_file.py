@@ -22,7 +22,8 @@ every device in ``[backend]``. The other sections::
     wrench_decimation = 1
     gripper_rate_hz = 50.0
     default_deadline_ms = 100.0
-    realtime_priority = 0      # SCHED_FIFO priority (0: none; unset: 50 for a split loop)
+    realtime_priority = 0      # SCHED_FIFO priority (0: none; unset: 49 for a split loop
+                               # of real devices)
     switch_interval_us = 200.0
     processes = "one"          # "split": the loop in a process of its own
 

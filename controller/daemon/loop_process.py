@@ -91,8 +91,9 @@ class LoopSettings:
         default_deadline_s: How long a requested twist mode waits for a first twist [s].
         lease_lapse_s: The command lease's lapse [s].
         realtime_priority: SCHED_FIFO priority of the loop thread (0: none; None:
-            ``FIFO_PRIORITY`` when the arm paces the loop in real time, none otherwise: a
-            loop at fast pace would take its core whole).
+            ``FIFO_PRIORITY`` for real devices that pace the loop, whose ``read_once``
+            blocks, none for the sim, whose pacer spins the last 1.5 ms of each tick and at
+            SCHED_FIFO would take its core whole).
         switch_interval_s: The interpreter's switch interval while the loop runs [s].
         gripper_rate_hz: How often the gripper's state is read [Hz].
         identity_in_key: Twists name their sender in the key (mutual TLS).
@@ -455,6 +456,7 @@ class RingGripper:
 def _relay_camera(host: LoopHost, camera: RgbdCamera, ring: RecordRing) -> None:
     """Frames from the camera into the ring, each copied once, in place. The thread waits
     in ``camera.read`` (outside the interpreter lock) between frames."""
+    helper_priority()
     try:
         camera.connect()
     except (DriverError, OSError) as exc:
@@ -525,7 +527,10 @@ def _answer(host: LoopHost, conn: Connection, lock: threading.Lock, message: Any
 def _serve_requests(host: LoopHost, conn: Connection) -> None:
     """Take requests until the I/O process hangs up; then ask the loop to end."""
     lock = threading.Lock()
-    pool = ThreadPoolExecutor(REQUEST_THREADS, thread_name_prefix="request")
+    helper_priority()
+    pool = ThreadPoolExecutor(
+        REQUEST_THREADS, thread_name_prefix="request", initializer=helper_priority
+    )
     try:
         while True:
             try:
@@ -562,14 +567,45 @@ def _enter_realtime(priority: int, switch_interval_s: float) -> int:
 
 
 def _raise_priority(priority: int) -> int:
+    """SCHED_FIFO ``priority`` for the loop thread (this one) and one below for every other
+    thread of this process, each with SCHED_RESET_ON_FORK. The helpers must outrank normal
+    processes (one preempted while it holds the interpreter lock would hold up the loop),
+    and a process they start, the sim camera's renderer, must not inherit real time. A
+    thread started later takes its own with ``helper_priority``."""
     if priority <= 0:
         return 0
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setscheduler(0, _FIFO, os.sched_param(priority))
     except (PermissionError, OSError) as exc:
         log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
         return 0
+    _Helpers.priority = priority - 1
+    for thread in threading.enumerate():
+        if thread is not threading.current_thread() and thread.native_id is not None:
+            _set_fifo(thread.native_id, _Helpers.priority)
     return priority
+
+
+#: SCHED_FIFO, not inherited by processes (nor threads) started from a thread that has it.
+_FIFO = os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
+
+
+class _Helpers:
+    #: The helper threads' priority once the loop has its own (0: none).
+    priority = 0
+
+
+def helper_priority() -> None:
+    """Give the calling thread the helpers' priority (first thing in a helper thread)."""
+    if _Helpers.priority:
+        _set_fifo(0, _Helpers.priority)
+
+
+def _set_fifo(tid: int, priority: int) -> None:
+    try:
+        os.sched_setscheduler(tid, _FIFO, os.sched_param(priority))
+    except OSError as exc:
+        log.warning("SCHED_FIFO %d refused for thread %d (%s)", priority, tid, exc)
 
 
 def _hello(devices: Devices, plugin: DaemonPlugin, granted: int) -> Hello:
@@ -645,8 +681,8 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         _signal_on_parent_death(signal.SIGUSR1, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
         priority = settings.realtime_priority
-        if priority is None:
-            priority = FIFO_PRIORITY if devices.arm.real_time else 0
+        if priority is None:  # real hardware paces the loop by blocking; the sim spins
+            priority = FIFO_PRIORITY if plugin.real_devices and devices.arm.real_time else 0
         hello = _hello(devices, plugin, _enter_realtime(priority, settings.switch_interval_s))
         outputs.queue.put(("hello", hello))
         started = True

@@ -207,7 +207,9 @@ def test_killing_the_camera_renderer_is_reported_and_the_arm_holds_on() -> None:
     try:
         with TetherClient(transport=daemon.transport, name="kill-camera") as client:
             loop = loop_process(daemon)
-            wait_for(lambda: len(children(loop[0])) >= 1, 30.0, "the render worker")
+            key = f"{client.keys.prefix}/camera/wrist/color"
+            with Stream(client.session, key, lambda data, ns: data, 4) as frames:
+                wait_for(lambda: len(frames.drain()) >= 1, 30.0, "the camera streaming")
             renderer = next(c for c in children(loop[0]) if "spawn_main" in _cmdline(c[0]))
             with client.events() as events:
                 os.kill(renderer[0], signal.SIGKILL)

@@ -23,8 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     loop.add_argument(
         "--realtime-priority",
         type=int,
-        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off in one process, "
-        "49 for a split loop)",
+        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off for the sim)",
     )
     loop.add_argument("--switch-interval-us", type=float, default=200.0)
     loop.add_argument(
