@@ -481,7 +481,7 @@ class Daemon:
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         log.info("%s: holding the robot and shutting down", signal.Signals(signum).name)
-        self.loop.request_stop()
+        self.loop.stop_from_signal()
 
     def stop(self) -> None:
         self.loop.request_stop()

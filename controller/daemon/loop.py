@@ -168,6 +168,7 @@ class ControlLoop:
         self._self_paced = self_paced
         self._wall_clock_ns = wall_clock_ns
         self._stop_requested = threading.Event()
+        self._stop_flag = False
         self.running = False
         self.now_s = 0.0
         self.dt_s = 0.001
@@ -229,8 +230,16 @@ class ControlLoop:
             )
 
     def request_stop(self) -> None:
-        """Ask the loop to end (any thread, signal handlers included)."""
+        """Ask the loop to end (any thread; from a signal handler, ``stop_from_signal``)."""
+        self._stop_flag = True
         self._stop_requested.set()
+
+    def stop_from_signal(self) -> None:
+        """Ask the loop to end from a signal handler: a plain flag, no lock. The handler
+        runs on the main thread between two of its bytecodes, maybe inside the very lock
+        an ``Event.set`` would take (a loop process found deadlocked so); the loop sees the
+        flag within a tick."""
+        self._stop_flag = True
 
     @property
     def stopping(self) -> threading.Event:
@@ -243,7 +252,7 @@ class ControlLoop:
         A bug of ours that raises in a tick is reported and the robot held; only a burst of
         them (``MAX_INTERNAL_ERRORS`` within a second) ends the loop, and with it control."""
         errors: deque[float] = deque(maxlen=MAX_INTERNAL_ERRORS)
-        while not self._stop_requested.is_set():
+        while not self._stop_flag:
             try:
                 self.step()
             except Exception as exc:
@@ -251,6 +260,7 @@ class ControlLoop:
                 if len(errors) == errors.maxlen and errors[-1] - errors[0] < 1.0:
                     raise
                 self._internal_error(exc)
+        self._stop_requested.set()  # here, not in a signal handler: waiters wake
         self._shutdown()
 
     def _internal_error(self, exc: Exception) -> None:

@@ -677,7 +677,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         # end does: hold, end control, exit. (A Ctrl-C in the terminal does not reach it:
         # it has a session of its own, and the I/O process decides.)
         for signum in (signal.SIGUSR1, signal.SIGTERM, signal.SIGINT):
-            signal.signal(signum, lambda signum, frame: loop.request_stop())
+            signal.signal(signum, lambda signum, frame: loop.stop_from_signal())
         _signal_on_parent_death(signal.SIGUSR1, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
         priority = settings.realtime_priority

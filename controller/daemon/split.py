@@ -92,6 +92,7 @@ class LoopProcess:
     def __init__(self, settings: LoopSettings, events: EventPublisher) -> None:
         self._events = events
         self.stopping = threading.Event()
+        self._stop_flag = False
         self.now_s = 0.0
         self.mode = Mode.HOLD
         self.active_skill = ""
@@ -251,13 +252,18 @@ class LoopProcess:
         return described
 
     def request_stop(self) -> None:
+        self._stop_flag = True
         self.stopping.set()
+
+    def stop_from_signal(self) -> None:
+        """``request_stop`` for a signal handler: a plain flag, no lock (``run`` sees it)."""
+        self._stop_flag = True
 
     def run(self) -> None:
         """Wait until asked to stop or until the loop process ends; then have it hold and
         end control, and wait for it."""
-        while not self.stopping.wait(0.1):
-            pass
+        while not (self._stop_flag or self.stopping.is_set()):
+            time.sleep(0.05)
         self.close()
 
     def close(self) -> None:
