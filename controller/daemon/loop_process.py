@@ -60,7 +60,7 @@ from controller.daemon.skills.registry import SkillPlan
 from controller.daemon.timing import SKILL_PERIOD_MS, DeviceClockSlots
 from controller.ipc import records
 from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
-from controller.ipc.ring import RecordRing
+from controller.ipc.ring import RecordRing, RingReader
 from drivers.arm import ArmState
 from drivers.camera import CameraIntrinsics, RgbdCamera
 from drivers.errors import DeviceTimeoutError, DriverError
@@ -282,23 +282,18 @@ class RingCommands:
         self._buffer = np.zeros(1, records.COMMAND)
 
     def next_stop(self) -> ReceivedStop | None:
-        # Most ticks nothing came: one counter compared, no read.
-        if self._stops.cursor >= self._stop_ring.written:
+        r = self._next(self._stops, self._stop_ring)
+        if r is None:
             return None
-        if self._stops.read(self._buffer).count == 0:
-            return None
-        r = self._buffer[0]
         text = get_text(r["text"])
         if r["refused"]:
             return ReceivedStop("", Refusal(get_text(r["field"]), text), b"")
         return ReceivedStop(text, None, b"")
 
     def next_twist(self) -> ReceivedTwist | None:
-        if self._twists.cursor >= self._twist_ring.written:
+        r = self._next(self._twists, self._twist_ring)
+        if r is None:
             return None
-        if self._twists.read(self._buffer).count == 0:
-            return None
-        r = self._buffer[0]
         target = TwistTarget(
             get_text(r["client"]),
             int(r["seq"]),
@@ -307,6 +302,14 @@ class RingCommands:
             int(r["stamp_ns"]),
         )
         return ReceivedTwist(target, None, get_text(r["sender"]), b"")
+
+    def _next(self, reader: RingReader, ring: RecordRing) -> np.void | None:
+        """The next command of ``ring``, or None. Most ticks nothing came: then one
+        counter is compared, and nothing read."""
+        if reader.cursor >= ring.written or reader.read(self._buffer).count == 0:
+            return None
+        record: np.void = self._buffer[0]
+        return record
 
 
 # -- work off the loop thread ---------------------------------------------------------------------
