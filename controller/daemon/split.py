@@ -6,16 +6,18 @@ nothing of this process' imports comes along), hands it its settings, and stands
 the ``ControlLoop`` the services and recordings talk to: ``call`` sends a request (data,
 ``controller.daemon.loop_requests``) and waits for the reply, ``schedule`` runs an action
 on the first state record at or after a device time, and ``now_s`` and ``mode`` come from
-the newest state record. Two threads of this process carry the rest:
+the newest state record. Threads of this process carry the rest (besides ``loop-replies`` and ``loop-watch``):
 
 - ``loop-state``: woken by an eventfd the loop writes each tick, it reads the ``STATE`` and
-  ``SKILL`` rings and publishes ``state``, ``tf``, ``wrench`` and ``skill`` from them;
+  ``SKILL`` and ``GRIPPER`` rings and publishes ``state``, ``tf``, ``wrench``, ``skill``
+  and ``gripper`` from them;
 - ``loop-events``: the loop's events, published as they come.
 
 The streamed commands are decoded here, in zenoh's callback threads
-(``commands.StreamedCommands``), and written to the ``TWIST`` and ``STOP`` rings; a twist
-that does not decode is rejected here and never reaches the loop. Commands are recorded as
-they are taken off zenoh (in one process, as the loop accepts them).
+(``commands.received_twist``, ``received_stop``), and written to the ``TWIST`` and
+``STOP`` rings; a twist that does not decode is rejected here and never reaches the loop.
+Commands are recorded as they are taken off zenoh (in one process, as the loop accepts
+them).
 
 If the loop process dies, a ``SAFETY_STOP`` event names how it ended, every waiting
 request fails, and the daemon exits: it does not restart the loop, which would take
