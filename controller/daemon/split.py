@@ -6,7 +6,8 @@ nothing of this process' imports comes along), hands it its settings, and stands
 the ``ControlLoop`` the services and recordings talk to: ``call`` sends a request (data,
 ``controller.daemon.loop_requests``) and waits for the reply, ``schedule`` runs an action
 on the first state record at or after a device time, and ``now_s`` and ``mode`` come from
-the newest state record. Threads of this process carry the rest (besides ``loop-replies`` and ``loop-watch``):
+the newest state record. Besides ``loop-replies`` and ``loop-watch``, two threads of this
+process carry the rest:
 
 - ``loop-state``: woken by an eventfd the loop writes each tick, it reads the ``STATE`` and
   ``SKILL`` and ``GRIPPER`` rings and publishes ``state``, ``tf``, ``wrench``, ``skill``
