@@ -47,6 +47,7 @@ from controller.daemon.loop import ControlLoop, LoopError
 from controller.daemon.modes import Mode
 from controller.daemon.plugins import DaemonPlugin, load_plugin
 from controller.daemon.ports import (
+    EventOutput,
     Kind,
     ReceivedStop,
     ReceivedTwist,
@@ -314,8 +315,10 @@ class RingCommands:
 
 # -- work off the loop thread ---------------------------------------------------------------------
 class LoopHost:
-    """What the loop process holds besides the loop: the requests that must not run on the
-    loop thread (a camera to stream, say) get it (``OffLoop``)."""
+    """What the process of the loop holds besides the loop: the requests that must not run
+    on the loop thread (a gripper move, a tare) get it (``OffLoop``). The loop process has
+    one; a daemon with its loop on its main thread builds one too, and runs the same
+    requests itself (``services.Services``)."""
 
     def __init__(
         self,
@@ -323,7 +326,7 @@ class LoopHost:
         devices: Devices,
         plugin: DaemonPlugin,
         gripper: GripperService | None,
-        events: PipeEvents,
+        events: EventOutput,
     ) -> None:
         self.loop = loop
         self.devices = devices
@@ -336,8 +339,9 @@ class LoopHost:
 
 
 class OffLoop:
-    """A request run on a request thread of the loop process, not on the loop thread:
-    ``run(host)`` may wait (a device's own command), and the loop ticks on meanwhile."""
+    """A request run beside the loop, not on the loop thread (on a request thread of the
+    loop process, or a service's thread): ``run(host)`` may wait (a device's own command),
+    and the loop ticks on meanwhile."""
 
     off_loop = True
 

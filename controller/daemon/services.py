@@ -32,12 +32,9 @@ from controller.daemon.events import Kind
 from controller.daemon.gripper import (
     COMMAND_MARGIN_S,
     GripperCommand,
-    GripperError,
-    GripperService,
-    run_command,
 )
 from controller.daemon.loop import ControlLoop, LoopError
-from controller.daemon.modes import REQUESTABLE_MODES, Mode
+from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.recording_services import LOOP_TIMEOUT_S, RecordingServices, status_reply
 from controller.daemon.requests import RequestError, choice, given, integer, number, text
 from controller.daemon.skills.base import SkillSpecError
@@ -95,6 +92,7 @@ class Services:
         self.recording = RecordingServices(daemon)
         self._operator_done = threading.Event()
         self._operator_asked = False
+        self._host: on_loop_process.LoopHost | None = None
         handlers: dict[str, tuple[Handler, str]] = {
             "info": (self.info, "quick"),
             "time": (self.time, "quick"),
@@ -131,11 +129,18 @@ class Services:
             identity_in_key=daemon.config.transport.tls is not None,
         )
 
-    def _in_process(self) -> ControlLoop:
-        """The loop itself: the services that use more of it than its requests are offered
-        only with the loop in this process (``Daemon.offered_services``)."""
-        assert isinstance(self.loop, ControlLoop)
-        return self.loop
+    def _off_loop(self, request: on_loop_process.OffLoop, timeout_s: float = LOOP_TIMEOUT_S) -> Any:
+        """Run a request that waits on the devices where they are: in the loop process
+        (split), or here, on this service thread, beside the loop of this process."""
+        loop = self.loop
+        if isinstance(loop, LoopProcess):
+            return loop.call(request, timeout_s)
+        if self._host is None:
+            daemon = self.daemon
+            self._host = on_loop_process.LoopHost(
+                loop, daemon.devices, daemon.plugin, daemon.gripper, daemon.events
+            )
+        return request.run(self._host)
 
     @property
     def names(self) -> list[str]:
@@ -228,13 +233,8 @@ class Services:
         if limits is None:
             raise RequestError("action", "this robot has no gripper")
         action = choice(request.action, "action", ["homing", "move", "grasp", "stop"])
-        loop = self.loop
         if action == "stop":
-            if isinstance(loop, LoopProcess):
-                return _gripper_reply(True, loop.call(on_loop_process.StopGripper()))
-            service = self._gripper_service()
-            service.stop_motion()
-            return _gripper_reply(True, service.state_dict())
+            return _gripper_reply(True, self._off_loop(on_loop_process.StopGripper()))
         width = speed = 0.0
         if action in ("move", "grasp"):
             width = number(request.width_m, "width_m", 0.0, limits.max_width_m, "m")
@@ -255,22 +255,9 @@ class Services:
             number(given(request, "epsilon_outer_m", 0.005), "epsilon_outer_m", 0, width_limit),
             number(given(request, "timeout_s", 10.0), "timeout_s", 0.1, 60.0, "s"),
         )
-        if isinstance(loop, LoopProcess):
-            wait_s = command.timeout_s + 2 * COMMAND_MARGIN_S
-            ok, state = loop.call(on_loop_process.RunGripper(command, request.client), wait_s)
-            return _gripper_reply(ok, state)
-        try:
-            ok, state = run_command(
-                self._gripper_service(), self._in_process().lease, request.client, command
-            )
-        except GripperError as exc:
-            raise RequestError(exc.field, exc.reason) from None
+        wait_s = command.timeout_s + 2 * COMMAND_MARGIN_S
+        ok, state = self._off_loop(on_loop_process.RunGripper(command, request.client), wait_s)
         return _gripper_reply(ok, state)
-
-    def _gripper_service(self) -> GripperService:
-        service = self.daemon.gripper
-        assert service is not None
-        return service
 
     # -- the command lease ----------------------------------------------------------------------
     def control_acquire(self, request: pb.ControlAcquireRequest) -> pb.ControlAcquireReply:
@@ -289,23 +276,8 @@ class Services:
     # -- sensors --------------------------------------------------------------------------------
     def ft_bias(self, request: pb.FtBiasRequest) -> pb.FtBiasReply:
         samples = integer(given(request, "samples", 100), "samples", 1, 10_000)
-        loop = self.loop
-        if isinstance(loop, LoopProcess):
-            force, torque = loop.call(on_loop_process.BiasForceTorque(samples), 15.0)
-            return pb.FtBiasReply(samples=samples, force=vector3(force), torque=vector3(torque))
-        sensor = self.daemon.devices.force_torque
-        if sensor is None:
-            raise RequestError("samples", "this robot has no F/T sensor")
-        if self.loop.mode is Mode.STOPPED and self.daemon.devices.arm.paced_by_caller:
-            # A self-paced world steps with the loop's arm, which a stop leaves on its brakes.
-            raise RequestError(
-                "mode", "the arm is stopped, and this world steps only with it: recover first"
-            )
-        sensor.bias(samples)
-        sample = sensor.read(timeout_s=0.5)
-        return pb.FtBiasReply(
-            samples=samples, force=vector3(sample.force_n), torque=vector3(sample.torque_nm)
-        )
+        force, torque = self._off_loop(on_loop_process.BiasForceTorque(samples), 15.0)
+        return pb.FtBiasReply(samples=samples, force=vector3(force), torque=vector3(torque))
 
     # -- the world ------------------------------------------------------------------------------
     def world_reset(self, request: pb.WorldResetRequest) -> pb.WorldResetReply:
@@ -315,18 +287,10 @@ class Services:
         reason = text(request.reason, "reason", 500)
         plugin = self.daemon.plugin
         loop = self.loop
-        if plugin.can_reset_world and isinstance(loop, LoopProcess):
-            how, mark = loop.call(on_loop_process.ResetWorld(request.client), LOOP_TIMEOUT_S)
-            return pb.WorldResetReply(state_seq=loop.published_by(mark), how=how)
         if plugin.can_reset_world:
-
-            def reset(loop: ControlLoop) -> pb.WorldResetReply:
-                loop.lease.command(request.client)
-                how = plugin.reset_world(loop)  # and on the same tick, forget the old world
-                return pb.WorldResetReply(state_seq=loop.resync("world reset"), how=how)
-
-            reply: pb.WorldResetReply = self._in_process().call(reset, LOOP_TIMEOUT_S)
-            return reply
+            reset = on_loop_process.ResetWorld(request.client)
+            how, mark = self._off_loop(reset, LOOP_TIMEOUT_S)
+            return pb.WorldResetReply(state_seq=loop.published_by(mark), how=how)
         self._operator_done.clear()
         self._operator_asked = True
         loop.call(on_loop.StopMotion("world reset: waiting for the operator"))
