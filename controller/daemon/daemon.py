@@ -138,6 +138,8 @@ class Daemon:
         self.offered_services: frozenset[str] | None = None
         self.loop: ControlLoop | LoopProcess
         self._token: zenoh.LivelinessToken | None = None
+        #: What the loop process said it opened (``description``; None in one process).
+        self.described: dict[str, Any] | None = None
         #: (objects freed, seconds taken) of the janitor's recent collections.
         self.collections: deque[tuple[int, float]] = deque(maxlen=16)
         self.started_at = time.time()
@@ -576,9 +578,8 @@ class Daemon:
     def description(self) -> dict[str, Any]:
         """The devices' backends, the plug-in's info and recording metadata, and whether the
         force limit sees an F/T sensor."""
-        described = getattr(self, "described", None)
-        if described is not None:  # told by the loop process at its start
-            return dict(described)
+        if self.described is not None:  # told by the loop process at its start
+            return dict(self.described)
         return {
             "backends": self.devices.backends,
             "backend_info": self.plugin.info(),

@@ -250,6 +250,13 @@ class LoopProcess:
             assert self.state_pub is not None
             return self.state_pub.last_seq
 
+    def _due(self, time_s: float) -> list[Callable[[], None]]:
+        """The scheduled actions due at device time ``time_s``, taken off the schedule."""
+        with self._timed_lock:
+            count = sum(1 for due_s, _ in self._timed if due_s <= time_s)
+            due, self._timed[:count] = self._timed[:count], []
+        return [action for _, action in due]
+
     def describe(self) -> dict[str, Any]:
         described: dict[str, Any] = self.call(Describe())
         return described
@@ -305,7 +312,6 @@ class LoopProcess:
         assert target is not None
         with self._command_locks["twist"]:
             r = self._command["twist"]
-            r["kind"] = records.TWIST
             r["client"] = put_text(target.client, 96)
             r["sender"] = put_text(received.sender, 96)
             r["seq"] = target.seq
@@ -317,7 +323,6 @@ class LoopProcess:
     def send_stop(self, received: ReceivedStop) -> None:
         with self._command_locks["stop"]:
             r = self._command["stop"]
-            r["kind"] = records.STOP
             refusal = received.refusal
             r["refused"] = refusal is not None
             r["field"] = put_text("" if refusal is None else refusal.field, 64)
@@ -398,10 +403,9 @@ class LoopProcess:
         self.now_s = time_s
         self.mode = Mode(MODES[int(r["mode"])])
         self.active_skill = get_text(r["active_skill"])
-        while self._timed and time_s >= self._timed[0][0]:
-            with self._timed_lock:
-                _, action = self._timed.pop(0)
-            action()
+        if self._timed:  # rare: only a stop of a recording at a device time waits here
+            for action in self._due(time_s):
+                action()
         if self.wrench_pub is not None and r["ft_valid"] and int(r["ft_sequence"]) != last_ft:
             last_ft = int(r["ft_sequence"])
             self.wrench_pub.maybe_publish(

@@ -7,7 +7,7 @@
 - ``SKILL``: an ECE skill's live state (``skill``), at most once per tick.
 - ``GRIPPER``: each state the gripper's poller reads (``gripper``).
 - ``COMMAND``: a streamed command decoded and checked by the I/O process (``cmd/twist``,
-  ``cmd/stop``), read by the loop.
+  ``cmd/stop``; one ring each), read by the loop.
 - ``frame_dtype(h, w)``: an RGB-D frame, from the camera relay of the loop process to the
   camera publisher of the I/O process.
 
@@ -42,7 +42,6 @@ STATE = np.dtype(
         ("ft_time_s", "<f8"),
         ("ft_force_n", "<f8", (3,)),
         ("ft_torque_nm", "<f8", (3,)),
-        ("resync_seq", "<u8"),  # bumped by each resync: the I/O side numbers states anew
     ]
 )
 
@@ -71,12 +70,8 @@ GRIPPER = np.dtype(
     ]
 )
 
-#: ``COMMAND["kind"]``.
-TWIST, STOP = 1, 2
-
 COMMAND = np.dtype(
     [
-        ("kind", "u1"),
         ("refused", "u1"),  # a stop that did not decode: it stops all the same
         ("client", "S96"),
         ("sender", "S96"),  # the key's last part (the certificate's name, with TLS)
