@@ -50,6 +50,7 @@ from controller.daemon.skills.registry import SkillPlan
 from controller.daemon.skills.runner import SkillRunner
 from controller.daemon.timing import LoopTiming, Pacer
 from controller.daemon.watchdog import CommandWatchdog
+from controller.daemon.wrench_frame import wrench_in_base
 from controller.laws import ModelTerms
 from controller.laws.teach import TEACH_DAMPING
 from drivers.arm import Arm, ArmState, ControlMode, TorqueCommand
@@ -468,10 +469,9 @@ class ControlLoop:
         if sample is None or not fresh:
             self._contact_force_n = math.nan
             return _ZEROS6, math.nan
-        rot = (state.ee_pose @ self._ee_to_sensor)[:3, :3]
-        force = rot @ sample.force_n
-        out = np.concatenate((force, rot @ sample.torque_nm))
-        magnitude = math.sqrt(float(force @ force))
+        out, magnitude = wrench_in_base(
+            state.ee_pose, self._ee_to_sensor, sample.force_n, sample.torque_nm
+        )
         if math.isnan(self._contact_force_n):
             self._contact_force_n = magnitude
         else:  # first-order low-pass: impacts are brief, a push that stays is what counts

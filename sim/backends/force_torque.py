@@ -16,6 +16,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from drivers.errors import DeviceTimeoutError
@@ -96,6 +97,8 @@ class SimForceTorque(ForceTorqueSensor):
         self._samples.clear()
         self._tare = np.zeros(6)
         self._true = np.zeros(6)
+        self._drift_step = self._drift * np.sqrt(self._period)
+        self._bind_views()
         # The power-on sample: bind follows a reset's mj_forward, so the forces are current.
         self._sample(float(world.data.time))
 
@@ -119,21 +122,13 @@ class SimForceTorque(ForceTorqueSensor):
         with self._world.lock:
             return self._true.copy()
 
-    def _interaction_wrench(self) -> NDArray[np.float64]:
-        m, d = self._world.model, self._world.data
-        mujoco.mj_rnePostConstraint(m, d)
-        ext = d.cfrc_ext[self._bodies].sum(axis=0)  # [torque about com; force], world frame
-        arm = d.subtree_com[self._root] - d.site_xpos[self._site]
-        force = ext[3:]
-        torque = ext[:3] + np.array(
-            [
-                arm[1] * force[2] - arm[2] * force[1],
-                arm[2] * force[0] - arm[0] * force[2],
-                arm[0] * force[1] - arm[1] * force[0],
-            ]
-        )
-        rot_t = d.site_xmat[self._site].reshape(3, 3).T
-        return np.concatenate([rot_t @ force, rot_t @ torque])
+    def _bind_views(self) -> None:
+        """Views into the live MjData, made once: each MjData attribute access allocates."""
+        d = self._world.data
+        self._v_cfrc_ext = d.cfrc_ext
+        self._v_com = d.subtree_com[self._root]
+        self._v_site_pos = d.site_xpos[self._site]
+        self._v_site_rot = d.site_xmat[self._site]
 
     def _sample_after_dynamics(self) -> None:
         """Dynamics hook: the step just solved the constraint forces of the state it started
@@ -146,9 +141,21 @@ class SimForceTorque(ForceTorqueSensor):
             return
         self._next_sample += self._period
         noise = self._rng.standard_normal(12)
-        self._offset += self._drift * np.sqrt(self._period) * noise[6:]
-        self._true = self._interaction_wrench()
-        raw = self._true + self._offset + self._noise * noise[:6]
+        mujoco.mj_rnePostConstraint(self._world.model, self._world.data)
+        raw = np.empty(6)
+        _sample_wrench(
+            self._v_cfrc_ext,
+            self._bodies,
+            self._v_com,
+            self._v_site_pos,
+            self._v_site_rot,
+            self._offset,
+            self._drift_step,
+            self._noise,
+            noise,
+            self._true,
+            raw,
+        )
         self._sequence += 1
         self._samples.append((now, self._sequence, raw))
 
@@ -192,3 +199,34 @@ class SimForceTorque(ForceTorqueSensor):
                 raise DeviceTimeoutError("no F/T samples to bias on: is the world running?")
             time.sleep(0.001)
         self._tare = np.mean(recent, axis=0)
+
+
+@njit(cache=True)
+def _sample_wrench(
+    cfrc_ext, bodies, com, site_pos, site_rot, offset, drift_step, noise_std, noise, true, raw
+):
+    """One sample: the hand's interaction wrench in the sensor frame into ``true`` (6,), the
+    offset's random-walk step, and ``raw`` (6,) = true + offset + white noise.
+
+    ``cfrc_ext`` (nbody, 6) is [torque about the subtree's centre of mass; force] in the
+    world frame, summed over ``bodies``; the torque moves from ``com`` to the sensor's origin
+    ``site_pos``, and both turn into the sensor frame (``site_rot``, 9, row-major).
+    ``noise`` (12,) is standard normal: 6 for the sample, 6 for the walk. Compiled: it runs
+    every physics step, and in numpy it was some twenty small array calls (26 µs)."""
+    ext = np.zeros(6)
+    for b in bodies:
+        for k in range(6):
+            ext[k] += cfrc_ext[b, k]
+    arm = com - site_pos
+    torque = np.empty(3)
+    torque[0] = ext[0] + arm[1] * ext[5] - arm[2] * ext[4]
+    torque[1] = ext[1] + arm[2] * ext[3] - arm[0] * ext[5]
+    torque[2] = ext[2] + arm[0] * ext[4] - arm[1] * ext[3]
+    for i in range(3):  # rotᵀ @ v: column i of the row-major rotation
+        true[i] = site_rot[i] * ext[3] + site_rot[3 + i] * ext[4] + site_rot[6 + i] * ext[5]
+        true[3 + i] = (
+            site_rot[i] * torque[0] + site_rot[3 + i] * torque[1] + site_rot[6 + i] * torque[2]
+        )
+    for k in range(6):
+        offset[k] += drift_step[k] * noise[6 + k]
+        raw[k] = true[k] + offset[k] + noise_std[k] * noise[k]
