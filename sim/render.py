@@ -175,12 +175,15 @@ class RenderWorker:
         self.busy = True
         return True
 
-    def poll(self) -> tuple[float, NDArray[np.uint8], NDArray[np.uint16]] | None:
-        """The finished frame (capture time, colour, depth) if one is ready, else None."""
+    def poll(
+        self, timeout_s: float = 0.0
+    ) -> tuple[float, NDArray[np.uint8], NDArray[np.uint16]] | None:
+        """The finished frame (capture time, colour, depth) if one is ready within
+        ``timeout_s`` [s], else None."""
         if not self.busy:
             return None
         try:
-            if not self._done.poll(0):
+            if not self._done.poll(timeout_s):
                 return None
             self._done.recv_bytes()
         except (EOFError, OSError):  # the worker died mid-frame: ``alive`` says so

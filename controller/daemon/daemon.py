@@ -43,7 +43,7 @@ from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.gripper import GripperService
 from controller.daemon.lease import CommandLease
 from controller.daemon.loop import ControlLoop
-from controller.daemon.loop_process import LoopSettings
+from controller.daemon.loop_process import DescribeBackend, LoopHost, LoopSettings, OffLoop
 from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.plugins import load_plugin
 from controller.daemon.publishers import (
@@ -74,30 +74,6 @@ log = logging.getLogger(__name__)
 COLLECT_PERIOD_S = 30.0
 #: Ring capacity of the command subscribers: the loop drains them every tick.
 COMMAND_RING = 8
-#: The services of a daemon whose loop runs in a process of its own (``--processes split``):
-#: those whose work on the loop is a request as data (``controller.daemon.loop_requests``).
-SPLIT_SERVICES = frozenset(
-    {
-        "info",
-        "time",
-        "stats",
-        "mode",
-        "stop",
-        "skill/start",
-        "skill/abort",
-        "skill/status",
-        "control/acquire",
-        "control/release",
-        "gripper",
-        "ft/bias",
-        "world/reset",
-        "operator/done",
-        "record/start",
-        "record/stop",
-        "record/status",
-        "record/fetch",
-    }
-)
 
 
 def check_exposure(transport: TransportConfig, real_devices: bool) -> None:
@@ -134,12 +110,11 @@ class Daemon:
         self.camera: CameraPublisher | None = None
         self.clients: set[str] = set()
         self._topics: dict[str, Topic] = {}
-        #: The services offered (None: all, the plug-in's too).
-        self.offered_services: frozenset[str] | None = None
         self.loop: ControlLoop | LoopProcess
         self._token: zenoh.LivelinessToken | None = None
         #: What the loop process said it opened (``description``; None in one process).
         self.described: dict[str, Any] | None = None
+        self._host: LoopHost | None = None
         #: (objects freed, seconds taken) of the janitor's recent collections.
         self.collections: deque[tuple[int, float]] = deque(maxlen=16)
         self.started_at = time.time()
@@ -173,7 +148,6 @@ class Daemon:
         """The loop in a process of its own (``controller.daemon.split``); this process is
         the daemon's face: zenoh, the publishers, the services and the recordings."""
         cfg = self.config
-        self.offered_services = SPLIT_SERVICES
         try:
             self.plugin = load_plugin(cfg.devices.backend)
             check_exposure(cfg.transport, self.plugin.real_devices)
@@ -211,8 +185,6 @@ class Daemon:
         hello = loop.hello
         self.described = {
             "backends": hello.backends,
-            "backend_info": hello.plugin_info,
-            "recording_metadata": hello.recording_metadata,
             "force_limit": hello.flange_to_sensor is not None,
         }
         sensor = hello.flange_to_sensor
@@ -575,15 +547,27 @@ class Daemon:
             return self.loop.hello.gripper_limits
         return None if self.gripper is None else self.gripper.gripper.limits
 
+    def off_loop(self, request: OffLoop, timeout_s: float = 5.0) -> Any:
+        """Run a request that waits on the devices where they are: in the loop process
+        (split), or here, on the calling (service) thread, beside the loop of this process."""
+        loop = self.loop
+        if isinstance(loop, LoopProcess):
+            return loop.call(request, timeout_s)
+        if self._host is None:
+            self._host = LoopHost(loop, self.devices, self.plugin, self.gripper, self.events)
+        return request.run(self._host)
+
     def description(self) -> dict[str, Any]:
-        """The devices' backends, the plug-in's info and recording metadata, and whether the
-        force limit sees an F/T sensor."""
+        """The devices' backends, the plug-in's info and recording metadata (asked of the
+        plug-in where the devices are: a scene load changes them), and whether the force
+        limit sees an F/T sensor."""
+        info, metadata = self.off_loop(DescribeBackend())
         if self.described is not None:  # told by the loop process at its start
-            return dict(self.described)
+            return self.described | {"backend_info": info, "recording_metadata": metadata}
         return {
             "backends": self.devices.backends,
-            "backend_info": self.plugin.info(),
-            "recording_metadata": self.plugin.recording_metadata(),
+            "backend_info": info,
+            "recording_metadata": metadata,
             "force_limit": self.devices.force_torque is not None,
         }
 

@@ -180,6 +180,8 @@ class ControlLoop:
         self._skip_rest = False
         self._skill_force_over = 0
         self._timed: list[tuple[float, Callable[[ControlLoop], None]]] = []
+        self._world_actions: list[Callable[[], None]] = []
+        self._world_lock = threading.Lock()
         self._force_debounce = safety.config.force_debounce_samples
         self._force_filter_s = safety.config.force_filter_s
         self._contact_force_n = math.nan
@@ -888,4 +890,25 @@ class ControlLoop:
         self._skip_rest = True
         if self.mode is not Mode.STOPPED:
             self._set_mode(Mode.HOLD, reason, None)
-        return self._state_pub.last_seq
+        mark = self._state_pub.new_world()
+        with self._world_lock:
+            actions, self._world_actions = self._world_actions, []
+        for action in actions:
+            action()
+        return mark
+
+    def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
+        """Run ``action()`` at the next ``resync``, before any state of the new world is
+        published (a demonstration's recording starts there). Returns ``cancel``: True if
+        it withdrew the action before it ran."""
+        with self._world_lock:
+            self._world_actions.append(action)
+
+        def cancel() -> bool:
+            with self._world_lock:
+                if action not in self._world_actions:
+                    return False
+                self._world_actions.remove(action)
+                return True
+
+        return cancel

@@ -31,6 +31,8 @@ import pickle
 import signal
 import sys
 import threading
+import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, is_dataclass
 from multiprocessing.connection import Connection
@@ -69,6 +71,8 @@ from drivers.force_torque import WrenchSample
 from drivers.gripper import GripperLimits, GripperState
 
 log = logging.getLogger(__name__)
+#: How long a lossless state record waits for the I/O process' publisher at most [s].
+LOSSLESS_WAIT_S = 1.0
 #: Request threads: one may wait out a slow request (a skill's build) while others go on.
 REQUEST_THREADS = 4
 #: The modules the loop process must never load.
@@ -140,20 +144,39 @@ class Hello:
 class RingState:
     """``ports.StateOutput`` into the ``STATE`` ring: one record a tick, filled in place
     (nothing allocated but where the skill or the errors change). The F/T sample rides in the
-    same record (``RingWrench``)."""
+    same record (``RingWrench``).
 
-    def __init__(self, ring: RecordRing, tick_fd: int) -> None:
+    ``lossless``: for a loop that no wall clock paces (the sim's fast pace), which would
+    otherwise outrun the I/O process' publisher and lap it: the record waits while half the
+    ring is not yet acknowledged, as in one process the loop waits for its publishing.
+    """
+
+    def __init__(self, ring: RecordRing, tick_fd: int, lossless: bool = False) -> None:
         self._ring = ring
         self._tick_fd = tick_fd
+        self._lossless = lossless
         self._record = np.zeros((), records.STATE)
         self._skill = ""
         self._errors: tuple[str, ...] = ()
         self.sample: WrenchSample | None = None
 
-    @property
-    def last_seq(self) -> int:
-        """Records written: the index of the first record that shows a later state."""
+    def _wait_for_the_publisher(self) -> None:
+        deadline = time.monotonic() + LOSSLESS_WAIT_S
+        while self._ring.unacknowledged >= self._ring.capacity // 2:
+            if time.monotonic() > deadline:  # the I/O process is gone or stuck: go on
+                return
+            time.sleep(0.0002)
+
+    def new_world(self) -> int:
+        """Count the new world into the records to come (``world``), and return the records
+        written: the index of the first record that shows it."""
+        self._record["world"] += 1
         return self._ring.written
+
+    @property
+    def world(self) -> int:
+        """How many times the devices' state changed under the loop so far."""
+        return int(self._record["world"])
 
     def maybe_publish(
         self,
@@ -192,6 +215,8 @@ class RingState:
             r["ft_time_s"] = sample.time_s
             r["ft_force_n"] = sample.force_n
             r["ft_torque_nm"] = sample.torque_nm
+        if self._lossless and self._ring.unacknowledged >= self._ring.capacity // 2:
+            self._wait_for_the_publisher()
         self._ring.write(r)
         os.eventfd_write(self._tick_fd, 1)  # wakes the I/O process' publisher
 
@@ -239,12 +264,15 @@ class RingSkill:
 class PipeEvents:
     """``ports.EventOutput``: events queued for the forwarder thread, which sends them to the
     I/O process (the loop never waits on a pipe). Rejections keep the same budget here as
-    there, so a flood of refused twists costs the loop no pipe traffic."""
+    there, so a flood of refused twists costs the loop no pipe traffic. Each event carries
+    the ``world`` count it was published in (``RingState.world``), so that the I/O process
+    orders it with the state records."""
 
     def __init__(self, clock: Any) -> None:
         self.queue: SimpleQueue[tuple[str, Any] | None] = SimpleQueue()
         self._clock = clock
         self._budget = RejectBudget()
+        self.world: Callable[[], int] = lambda: 0
 
     def publish(
         self,
@@ -255,7 +283,8 @@ class PipeEvents:
         time_s: float | None = None,
     ) -> None:
         when = self._clock() if time_s is None else time_s
-        self.queue.put(("event", (int(kind), source, message, dict(details or {}), when)))
+        event = (int(kind), source, message, dict(details or {}), when, self.world())
+        self.queue.put(("event", event))
 
     def reject(self, source: str, field: str, reason: str, extra: Any = None) -> None:
         event = self._budget.rejection(source, field, reason, extra)
@@ -430,6 +459,14 @@ class ResetWorld(OffLoop):
 
         result: tuple[str, int] = host.loop.call(reset)
         return result
+
+
+@dataclass(frozen=True)
+class DescribeBackend(OffLoop):
+    """The backend plug-in's info and recording metadata, as it says them now."""
+
+    def run(self, host: LoopHost) -> tuple[dict[str, str], dict[str, str]]:
+        return host.plugin.info(), host.plugin.recording_metadata()
 
 
 @dataclass(frozen=True)
@@ -634,6 +671,46 @@ def _hello(devices: Devices, plugin: DaemonPlugin, granted: int) -> Hello:
     )
 
 
+def _stop_on_signals(loop: ControlLoop, parent_pid: int) -> None:
+    """Should the request thread ever miss the I/O process' end, Linux tells this process
+    when its parent dies, and the loop ends the same way. SIGTERM or SIGINT sent to this
+    process itself ends the loop as the I/O process' end does: hold, end control, exit. (A
+    Ctrl-C in the terminal does not reach it: it has a session of its own, and the I/O
+    process decides.)"""
+    for signum in (signal.SIGUSR1, signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda signum, frame: loop.stop_from_signal())
+    _signal_on_parent_death(signal.SIGUSR1, parent_pid)
+
+
+def _control_loop(
+    settings: LoopSettings,
+    devices: Devices,
+    rings: dict[str, RecordRing],
+    outputs: PipeEvents,
+    state: RingState,
+    gripper: GripperService | None,
+) -> ControlLoop:
+    """The loop over ``devices``, its outputs and its commands on the rings."""
+    return ControlLoop(
+        devices.arm,
+        devices.force_torque,
+        (lambda: gripper.width_m) if gripper is not None else (lambda: math.nan),
+        SafetyMonitor(settings.safety),
+        outputs,
+        state,
+        RingWrench(state) if devices.force_torque is not None else None,
+        NoCommandLog(),
+        RingCommands(rings["twist"], rings["stop"]),
+        settings.command_keys,
+        paced=devices.arm.real_time,
+        default_deadline_s=settings.default_deadline_s,
+        self_paced=devices.arm.paced_by_caller,
+        lease=CommandLease(settings.lease_lapse_s),
+        identity_in_key=settings.identity_in_key,
+        skill_pub=RingSkill(rings["skill"]),
+    )
+
+
 def main(settings: LoopSettings, requests: Connection, events: Connection, tick_fd: int) -> None:
     """The loop process' body: open the devices, hold the arm, tick until told to end.
     ``tick_fd``: an eventfd written after each state record."""
@@ -653,39 +730,16 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         if settings.devices.hardware_config is not None:
             plugin = load_plugin(devices.backends["arm"])
         plugin.attach(devices)
-        state = RingState(rings["state"], tick_fd)
+        state = RingState(rings["state"], tick_fd, lossless=not devices.arm.real_time)
+        outputs.world = lambda: state.world
         gripper = None
         if devices.gripper is not None:
             gripper = GripperService(
                 devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
             )
-        loop = ControlLoop(
-            devices.arm,
-            devices.force_torque,
-            (lambda: gripper.width_m) if gripper is not None else (lambda: math.nan),
-            SafetyMonitor(settings.safety),
-            outputs,
-            state,
-            RingWrench(state) if devices.force_torque is not None else None,
-            NoCommandLog(),
-            RingCommands(rings["twist"], rings["stop"]),
-            settings.command_keys,
-            paced=devices.arm.real_time,
-            default_deadline_s=settings.default_deadline_s,
-            self_paced=devices.arm.paced_by_caller,
-            lease=CommandLease(settings.lease_lapse_s),
-            identity_in_key=settings.identity_in_key,
-            skill_pub=RingSkill(rings["skill"]),
-        )
+        loop = _control_loop(settings, devices, rings, outputs, state, gripper)
         loop.start()
-        # Should the request thread ever miss the I/O process' end, Linux tells this
-        # process when its parent dies, and the loop ends the same way.
-        # SIGTERM or SIGINT sent to this process itself ends the loop as the I/O process'
-        # end does: hold, end control, exit. (A Ctrl-C in the terminal does not reach it:
-        # it has a session of its own, and the I/O process decides.)
-        for signum in (signal.SIGUSR1, signal.SIGTERM, signal.SIGINT):
-            signal.signal(signum, lambda signum, frame: loop.stop_from_signal())
-        _signal_on_parent_death(signal.SIGUSR1, settings.parent_pid)
+        _stop_on_signals(loop, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
         priority = settings.realtime_priority
         if priority is None:  # real hardware paces the loop by blocking; the sim spins

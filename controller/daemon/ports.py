@@ -107,9 +107,10 @@ class CommandSource(Protocol):
 
 
 class StateOutput(Protocol):
-    @property
-    def last_seq(self) -> int:
-        """The ``seq`` of the last state published (0 before the first)."""
+    def new_world(self) -> int:
+        """The devices' state changed under the loop (``ControlLoop.resync``): mark it in
+        the stream, and return the mark, after which every state shows the new world (in
+        one process the ``seq`` of the last state published, 0 before the first)."""
         ...
 
     def maybe_publish(

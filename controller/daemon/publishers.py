@@ -136,6 +136,10 @@ class StatePublisher:
         """The ``seq`` of the last state published (0 before the first)."""
         return self._seq
 
+    def new_world(self) -> int:
+        """``ports.StateOutput.new_world``: here the mark is the last ``seq`` published."""
+        return self._seq
+
     def maybe_publish(
         self,
         state: ArmState,

@@ -99,10 +99,11 @@ class QueuedRecorder:
         if key not in self._keys:
             return False
         with self._lock:
+            if self._stop.is_set():  # came after the stop: not this recording's, not lost
+                return False
             if (
                 len(self._queue) >= self._max_messages
                 or self._queued_bytes + len(data) > self._max_bytes
-                or self._stop.is_set()
             ):
                 self.dropped += 1
                 return False

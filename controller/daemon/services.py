@@ -92,7 +92,6 @@ class Services:
         self.recording = RecordingServices(daemon)
         self._operator_done = threading.Event()
         self._operator_asked = False
-        self._host: on_loop_process.LoopHost | None = None
         handlers: dict[str, tuple[Handler, str]] = {
             "info": (self.info, "quick"),
             "time": (self.time, "quick"),
@@ -110,13 +109,11 @@ class Services:
             "control/release": (self.control_release, "quick"),
             **self.recording.handlers(),
         }
-        offered = daemon.offered_services
         services = {
             name: Service(handler, SERVICES[name][0], lane)
             for name, (handler, lane) in handlers.items()
-            if offered is None or name in offered
         }
-        plugin_services = dict(daemon.plugin.services(daemon)) if offered is None else {}
+        plugin_services = dict(daemon.plugin.services(daemon))
         clash = set(plugin_services) & set(services)
         if clash:
             raise ValueError(f"plug-in: services {sorted(clash)} are the daemon's own")
@@ -130,17 +127,7 @@ class Services:
         )
 
     def _off_loop(self, request: on_loop_process.OffLoop, timeout_s: float = LOOP_TIMEOUT_S) -> Any:
-        """Run a request that waits on the devices where they are: in the loop process
-        (split), or here, on this service thread, beside the loop of this process."""
-        loop = self.loop
-        if isinstance(loop, LoopProcess):
-            return loop.call(request, timeout_s)
-        if self._host is None:
-            daemon = self.daemon
-            self._host = on_loop_process.LoopHost(
-                loop, daemon.devices, daemon.plugin, daemon.gripper, daemon.events
-            )
-        return request.run(self._host)
+        return self.daemon.off_loop(request, timeout_s)
 
     @property
     def names(self) -> list[str]:

@@ -116,6 +116,9 @@ class LoopProcess:
         self._send_lock = threading.Lock()
         self._timed: list[tuple[float, Callable[[], None]]] = []
         self._timed_lock = threading.Lock()
+        self._world_seen = 0  # the ``world`` count of the newest state record published
+        self._world_actions: list[tuple[int, Callable[[], None]]] = []
+        self._world_lock = threading.Lock()
         self._published = threading.Condition()
         self._records_published = 0
         self.state_pub: StatePublisher | None = None
@@ -250,6 +253,36 @@ class LoopProcess:
             assert self.state_pub is not None
             return self.state_pub.last_seq
 
+    def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
+        """Run ``action()`` before the first state record of a world newer than the one
+        published now (after the loop's next ``resync``). Returns ``cancel``: True if it
+        withdrew the action before it ran."""
+        with self._world_lock:
+            entry = (self._world_seen, action)
+            self._world_actions.append(entry)
+
+        def cancel() -> bool:
+            with self._world_lock:
+                if entry not in self._world_actions:
+                    return False
+                self._world_actions.remove(entry)
+                return True
+
+        return cancel
+
+    def _new_world(self, world: int) -> None:
+        """A state record or an event of world ``world`` came (on the pump's thread or the
+        events'): run what waited for a world after the one seen, before either thread
+        publishes anything of the new one (the other waits on the lock meanwhile)."""
+        with self._world_lock:
+            if world <= self._world_seen:
+                return
+            due = [entry for entry in self._world_actions if entry[0] < world]
+            self._world_actions = [entry for entry in self._world_actions if entry[0] >= world]
+            for _, action in due:
+                action()
+            self._world_seen = world
+
     def _due(self, time_s: float) -> list[Callable[[], None]]:
         """The scheduled actions due at device time ``time_s``, taken off the schedule."""
         with self._timed_lock:
@@ -350,8 +383,10 @@ class LoopProcess:
             if kind == "event":
                 self._publish_event(value)
 
-    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float]) -> None:
-        kind, source, message, details, time_s = value
+    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float, int]) -> None:
+        kind, source, message, details, time_s, world = value
+        if world > self._world_seen:  # the event left after a resync its state records show
+            self._new_world(world)
         self._events.publish(kind, source, message, details, time_s=time_s)
 
     def _watch(self) -> None:
@@ -394,6 +429,7 @@ class LoopProcess:
             while (count := state_reader.read(states).count) > 0:
                 for k in range(count):
                     last_ft = self._publish_state(states[k], last_ft)
+                state_reader.acknowledge()
                 with self._published:
                     self._records_published = state_reader.cursor
                     self._published.notify_all()
@@ -406,6 +442,8 @@ class LoopProcess:
         if self._timed:  # rare: only a stop of a recording at a device time waits here
             for action in self._due(time_s):
                 action()
+        if int(r["world"]) > self._world_seen:
+            self._new_world(int(r["world"]))
         if self.wrench_pub is not None and r["ft_valid"] and int(r["ft_sequence"]) != last_ft:
             last_ft = int(r["ft_sequence"])
             self.wrench_pub.maybe_publish(

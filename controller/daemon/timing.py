@@ -199,6 +199,8 @@ class DeviceClockSlots:
             if self._ticks < self.period_ms:
                 return False
         else:
+            if self._last_ms is not None and time_ms < self._last_ms:
+                self._slot = None  # the clock went back (a sim reset): every slot is new
             self._last_ms = time_ms
             slot = time_ms // self.period_ms
             # On the slot boundary; or just after it, when the device skipped that

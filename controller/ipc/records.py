@@ -35,6 +35,7 @@ STATE = np.dtype(
         ("wrench_base", "<f8", (6,)),
         ("gripper_width_m", "<f8"),
         ("mode", "u1"),
+        ("world", "<u4"),  # how many times the devices' state changed under the loop
         ("active_skill", "S64"),
         ("errors", "S512"),  # the arm's and the safety layer's, joined by "\n"
         ("ft_valid", "u1"),  # the F/T sample below is one (raw, sensor frame)

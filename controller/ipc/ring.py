@@ -32,7 +32,15 @@ from numpy.typing import NDArray
 
 #: The header's "magic" word: b"TETHRING" read little-endian.
 MAGIC = int.from_bytes(b"TETHRING", "little")
-HEADER = np.dtype([("magic", "<u8"), ("layout", "<u8"), ("capacity", "<u8"), ("written", "<u8")])
+HEADER = np.dtype(
+    [
+        ("magic", "<u8"),
+        ("layout", "<u8"),
+        ("capacity", "<u8"),
+        ("written", "<u8"),
+        ("acknowledged", "<u8"),  # records the main reader is done with (``acknowledge``)
+    ]
+)
 #: A reader retries a record this many times while the writer is in the middle of it.
 TORN_RETRIES = 64
 
@@ -81,6 +89,7 @@ class RecordRing:
         self._seq = self._slots["seq"]
         self._records = self._slots["record"]
         self._written = self._header["written"]
+        self._acknowledged = self._header["acknowledged"]
         self.capacity = capacity
         self._next = int(self._written[0])
 
@@ -99,7 +108,7 @@ class RecordRing:
             raise RingError(f"dtype: {dtype} has object fields, which cannot be shared")
         shm = SharedMemory(name=name, create=True, size=cls.size_bytes(dtype, capacity))
         header = np.ndarray((1,), HEADER, buffer=shm.buf)
-        header[0] = (MAGIC, layout_id(dtype), capacity, 0)
+        header[0] = (MAGIC, layout_id(dtype), capacity, 0, 0)
         del header  # a view left alive would keep the block from closing
         ring = cls(shm, dtype)
         ring._seq[:] = 0
@@ -147,6 +156,12 @@ class RecordRing:
         """How many records have been written so far."""
         return int(self._written[0])
 
+    @property
+    def unacknowledged(self) -> int:
+        """Records written that the main reader has not acknowledged yet: a writer that must
+        lose none waits while they fill the ring (``RingReader.acknowledge``)."""
+        return int(self._written[0]) - int(self._acknowledged[0])
+
     def write(self, record: np.void | NDArray[np.void]) -> int:
         """Append ``record`` (one record of ``dtype``, or a one-element array of it); returns
         its sequence number. Only one process may write to a ring."""
@@ -180,7 +195,7 @@ class RecordRing:
 
     def close(self) -> None:
         """Let go of the block in this process (views of it must be gone)."""
-        self._seq = self._records = self._written = None  # type: ignore[assignment]
+        self._seq = self._records = self._written = self._acknowledged = None  # type: ignore[assignment]
         self._header = self._slots = None  # type: ignore[assignment]
         self._shm.close()
 
@@ -196,6 +211,11 @@ class RingReader:
     def __init__(self, ring: RecordRing, start: int) -> None:
         self._ring = ring
         self.cursor = start
+
+    def acknowledge(self) -> None:
+        """Tell the writer this reader is done with every record before its cursor (one
+        reader of a ring, its main one, acknowledges)."""
+        self._ring._acknowledged[0] = self.cursor
 
     def _copy(self, n: int, out: NDArray[np.void]) -> bool | None:
         """Copy record ``n`` into ``out`` (0-d or one element): True when whole, False when

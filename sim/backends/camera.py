@@ -2,8 +2,12 @@
 
 Frames are captured at ``rate_hz`` of sim time. A capture posts the scene's state to a
 render process (sim.render); the frame is delivered ``latency_s`` of sim time after its
-capture, or when rendering finishes if that is later. A capture that comes while the
-renderer is still busy is dropped, as a USB camera drops frames under load.
+capture, or when rendering finishes if that is later. In real-time pace a capture that
+comes while the renderer is still busy is dropped, as a USB camera drops frames under load.
+In fast pace, where sim time runs as fast as the host lets it, the capture waits for the
+renderer instead: how many frames a run holds would otherwise depend on the host's speed
+(and on whether the loop shares its interpreter), and a seeded run would not hold the same
+frames every time.
 """
 
 from __future__ import annotations
@@ -25,6 +29,9 @@ from sim.render import RenderConfig, RenderWorker
 from sim.rig.hand import flange_to_hand
 from sim.rig.names import RigNames
 from sim.world import Pace
+
+#: How long a fast-paced capture waits for the renderer's previous frame [s of wall time].
+RENDER_WAIT_S = 2.0
 
 
 class SimCamera(RgbdCamera):
@@ -135,7 +142,9 @@ class SimCamera(RgbdCamera):
         """Step hook: capture on schedule, collect finished renders, deliver on time."""
         d = self._world.data
         now = float(d.time)
-        done = self._worker.poll()
+        capture = now + 1e-9 >= self._next_capture
+        wait_s = RENDER_WAIT_S if capture and self._world.pace is Pace.FAST else 0.0
+        done = self._worker.poll(wait_s)
         # A frame captured after now was posted before a reset, in the old world: delivered,
         # it would hold every later frame back until the new clock caught up with it.
         if done is not None and done[0] <= now + 1e-9:
@@ -146,7 +155,7 @@ class SimCamera(RgbdCamera):
             with self._new_frame:
                 self._frame = RgbdFrame(captured, self._sequence, color, depth, self._intrinsics)
                 self._new_frame.notify_all()
-        if now + 1e-9 >= self._next_capture:
+        if capture:
             self._next_capture += 1.0 / self._rate_hz
             if not self._worker.request(now, d.qpos, d.mocap_pos, d.mocap_quat):
                 self.dropped_frames += 1

@@ -7,26 +7,37 @@ from __future__ import annotations
 
 import math
 import secrets
+import threading
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from controller.daemon.dispatch import Service
-from controller.daemon.loop import ControlLoop
-from controller.daemon.modes import Mode
 from controller.daemon.requests import RequestError, choice, given
 from controller.protocol import tether_pb2 as pb
-from drivers.arm import ControlMode
 from drivers.schema import validate
 from drivers.spec_error import SpecError
 from sim.appearance.look import AppearanceOptions
 from sim.control import START_POSES
 from sim.mechanisms.placement import MAX_SHIFT_M, MAX_TURN_RAD
 from sim.plugin import sim_pb2 as spb
-from sim.plugin.daemon import LOOP_TIMEOUT_S, MAX_SEED, SCENE_TIMEOUT_S, SimPlugin
+from sim.plugin.daemon import MAX_SEED, SCENE_TIMEOUT_S, SimPlugin
 from sim.plugin.services import SIM_SERVICES
+from sim.plugin.sim_requests import (
+    ApplyAppearance,
+    Demonstrate,
+    DemonstratorStatus,
+    GroundTruth,
+    LoadScene,
+    MoveMechanism,
+    ResetScene,
+    SceneSnapshot,
+)
 
 if TYPE_CHECKING:
     from controller.daemon.daemon import Daemon
+
+#: How long a demonstration's recording may take to start once the scene is reset [s].
+RECORDING_START_S = 5.0
 
 
 def sim_services(daemon: Daemon, plugin: SimPlugin) -> Mapping[str, Service]:
@@ -48,11 +59,13 @@ def sim_services(daemon: Daemon, plugin: SimPlugin) -> Mapping[str, Service]:
 
 
 class _SimServices:
+    """The handlers: each checks its request here, asks the devices with a request of
+    ``sim.plugin.sim_requests`` (``Daemon.off_loop``: in the loop process, or beside the loop
+    of this one) and builds the reply."""
+
     def __init__(self, daemon: Daemon, plugin: SimPlugin) -> None:
         self.daemon = daemon
         self.plugin = plugin
-        assert isinstance(daemon.loop, ControlLoop)  # offered with the loop in process only
-        self.loop: ControlLoop = daemon.loop
         self._demo_events_sent = 0
 
     def _seed(self, request: Any) -> int | None:
@@ -61,95 +74,78 @@ class _SimServices:
             raise RequestError("seed", f"{seed} outside [0, {MAX_SEED}]")
         return seed
 
-    def _start(self, start: str) -> str:
-        start = choice(start or "grasp", "start", START_POSES)
-        if start == "free" and not self.plugin.sim.has_mechanism:
-            raise RequestError("start", f"scene {self.plugin.sim.scene_name!r} has no mechanism")
-        return start
+    def _state_seq(self, mark: int) -> int:
+        """The ``seq`` after which every state shows the new world (``resync``'s mark)."""
+        return self.daemon.loop.published_by(mark)
 
     def reset(self, request: spb.ResetRequest) -> spb.SceneReply:
-        seed, sim = self._seed(request), self.plugin.sim
-        start = self._start(request.start)
-
-        def reset(loop: ControlLoop) -> spb.SceneReply:
-            loop.lease.command(request.client)
-            sim.reset_simulation(seed, start)
-            state_seq = loop.resync("simulation reset")
-            return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
-
-        reply: spb.SceneReply = self.loop.call(reset, LOOP_TIMEOUT_S)
-        return reply
+        seed = self._seed(request)
+        start = choice(request.start or "grasp", "start", START_POSES)
+        scene, mark = self.daemon.off_loop(ResetScene(request.client, seed, start))
+        return spb.SceneReply(scene=scene, seed=seed, state_seq=self._state_seq(mark))
 
     def scene(self, request: spb.SceneRequest) -> spb.SceneReply:
-        scene, seed, sim = given(request, "scene", None), self._seed(request), self.plugin.sim
+        scene, seed = given(request, "scene", None), self._seed(request)
         if scene is None:
-            return spb.SceneReply(scene=sim.scene_name)
-
-        def load(loop: ControlLoop) -> spb.SceneReply:
-            loop.lease.command(request.client)
-            arm = loop.arm
-            if loop.mode is not Mode.STOPPED:
-                arm.stop_control()
-            try:
-                sim.load_scene(scene, seed)
-            except ValueError as exc:
-                raise RequestError("scene", str(exc)) from None
-            finally:
-                if loop.mode is not Mode.STOPPED:
-                    arm.start_control(ControlMode.TORQUE)
-                state_seq = loop.resync("scene loaded")
-            return spb.SceneReply(scene=sim.scene_name, seed=seed, state_seq=state_seq)
-
-        reply: spb.SceneReply = self.loop.call(load, SCENE_TIMEOUT_S)
-        return reply
+            return spb.SceneReply(scene=self.daemon.description()["backend_info"]["scene"])
+        request_ = LoadScene(request.client, scene, seed)
+        loaded, mark = self.daemon.off_loop(request_, SCENE_TIMEOUT_S)
+        return spb.SceneReply(scene=loaded, seed=seed, state_seq=self._state_seq(mark))
 
     def demonstrate(self, request: spb.DemonstrateRequest) -> spb.DemonstrateReply:
         """A kinesthetic demonstration by the simulated person, recorded: on one loop tick,
-        reset the scene (with ``seed``), switch to teach mode, tare the F/T sensor, start
-        the recording and let the demonstrator take the handle. Everything after follows
-        from the seed, so a seeded demonstration is the same every time."""
+        reset the scene (with ``seed``), switch to teach mode, tare the F/T sensor and let
+        the demonstrator take the handle; the recording starts before the first state of the
+        reset scene goes out. Everything after follows from the seed, so a seeded
+        demonstration is the same every time."""
         style = choice(request.style, "style", ("expert", "forceful"))
         task = choice(request.task or "open", "task", ("open", "grasp"))
-        seed, sim = self._seed(request), self.plugin.sim
-        start = self._start("free" if task == "grasp" else "grasp")
+        seed = self._seed(request)
+        start = "free" if task == "grasp" else "grasp"
         metadata = {k: pb.MetadataRecord(entries=v.entries) for k, v in request.metadata.items()}
         recording = self.daemon.services.recording
         path, channels, records = recording.prepare(
             request.client, request.name, list(request.topics), metadata, request.overwrite
         )
-        sensor = self.daemon.devices.force_torque
+        started: list[Any] = []
+        ready = threading.Event()
 
-        def demonstrate(loop: ControlLoop) -> spb.DemonstrateReply:
-            loop.lease.command(request.client)
-            sim.reset_simulation(seed, start)
-            state_seq = loop.resync("simulation reset for a demonstration")
-            loop.request_mode(Mode.TEACH)
-            if sensor is not None:
-                sensor.bias(1)  # just reset: nothing touches the hand but the grasped knob
-            started = recording.start(path, channels, records)
-            self._demo_events_sent = 0
+        def start_recording() -> None:
             try:
-                sim.start_demonstrator(style, seed, loop.teach_damping().tolist(), task)
-            except ValueError as exc:
-                self.daemon.recordings.stop(str(path))
-                raise RequestError("style", str(exc)) from None
-            return spb.DemonstrateReply(
-                name=started.name,
-                path=started.path,
-                topics=started.topics,
-                style=style,
-                seed=seed,
-                scene=sim.scene_name,
-                state_seq=state_seq,
-            )
+                started.append(recording.start(path, channels, records))
+            except Exception as exc:  # told to the client below, never into the pump
+                started.append(exc)
+            ready.set()
 
-        reply: spb.DemonstrateReply = self.loop.call(demonstrate, SCENE_TIMEOUT_S)
-        return reply
+        cancel = self.daemon.loop.before_next_world(start_recording)
+        try:
+            scene, mark = self.daemon.off_loop(
+                Demonstrate(request.client, seed, start, style, task), SCENE_TIMEOUT_S
+            )
+        except BaseException:
+            if not cancel():  # the reset happened, and so did the recording's start
+                ready.wait(RECORDING_START_S)
+                self.daemon.recordings.stop(str(path))
+            raise
+        self._demo_events_sent = 0
+        if not ready.wait(RECORDING_START_S):
+            raise RequestError("name", "the recording did not start with the reset scene")
+        if isinstance(started[0], Exception):
+            raise started[0]
+        return spb.DemonstrateReply(
+            name=started[0].name,
+            path=started[0].path,
+            topics=started[0].topics,
+            style=style,
+            seed=seed,
+            scene=scene,
+            state_seq=self._state_seq(mark),
+        )
 
     def demonstrator(self, request: spb.DemonstratorRequest) -> spb.DemonstratorReply:
         """The demonstrator's status; its new events go out on ``events`` (and so into the
         recording), stamped with the sim time at which they happened."""
-        status = self.plugin.sim.demonstrator_status()
+        status = self.daemon.off_loop(DemonstratorStatus())
         events = status.get("events", [])
         assert isinstance(events, list)
         for event in events[self._demo_events_sent :]:
@@ -184,33 +180,20 @@ class _SimServices:
         for name, (value, limit) in limits.items():
             if not math.isfinite(value) or abs(value) > limit:
                 raise RequestError(name, f"{value} is not a finite move within ±{limit:g}")
-        sim = self.plugin.sim
-
-        def move(loop: ControlLoop) -> spb.MoveReply:
-            loop.lease.command(request.client)
-            try:
-                grasp = sim.move_mechanism(
-                    request.dx_m, request.dy_m, math.radians(request.dyaw_deg)
-                )
-            except ValueError as exc:  # no mechanism, or the hand on it
-                raise RequestError("move", str(exc)) from None
-            return spb.MoveReply(grasp_position_m=grasp)
-
-        reply: spb.MoveReply = self.loop.call(move, LOOP_TIMEOUT_S)
-        return reply
+        move = MoveMechanism(
+            request.client, request.dx_m, request.dy_m, math.radians(request.dyaw_deg)
+        )
+        return spb.MoveReply(grasp_position_m=self.daemon.off_loop(move))
 
     def snapshot(self, request: spb.SnapshotRequest) -> spb.SnapshotReply:
         """The scene camera's picture (``SimulationControl.scene_snapshot``), rendered in a
         process of its own while the loop runs on."""
         width, height = (request.width, request.height) if request.width else (320, 240)
-        try:
-            time_s, image = self.plugin.sim.scene_snapshot(width, height)
-        except ValueError as exc:
-            raise RequestError("width", str(exc)) from None
+        time_s, image = self.daemon.off_loop(SceneSnapshot(width, height), SCENE_TIMEOUT_S)
         return spb.SnapshotReply(width=width, height=height, rgb8=image.tobytes(), time_s=time_s)
 
     def ground_truth(self, request: spb.GroundTruthRequest) -> spb.GroundTruthReply:
-        truth: dict[str, Any] = self.plugin.sim.ground_truth()
+        truth: dict[str, Any] = self.daemon.off_loop(GroundTruth())
         frame = truth.get("grasp_frame") or []
         return spb.GroundTruthReply(
             scene=str(truth["scene"]),
@@ -230,32 +213,8 @@ class _SimServices:
         arm where it is (``SimulationControl.apply_appearance``)."""
         seed = self._seed(request)
         options = _appearance_options(request, secrets.randbits(63) if seed is None else seed)
-        sim = self.plugin.sim
-
-        def apply(loop: ControlLoop) -> spb.AppearanceReply:
-            loop.lease.command(request.client)
-            arm = loop.arm
-            if loop.mode is not Mode.STOPPED:
-                arm.stop_control()
-            try:
-                look = sim.apply_appearance(options)
-            except ValueError as exc:  # a knob asked of a scene without one
-                raise RequestError("parts", str(exc)) from None
-            finally:
-                if loop.mode is not Mode.STOPPED:
-                    arm.start_control(ControlMode.TORQUE)
-                state_seq = loop.resync("appearance changed")
-            return spb.AppearanceReply(
-                seed=options.seed,
-                randomized=look is not None,
-                parts=list(look.parts) if look is not None else [],
-                distractors=len(look.distractors) if look is not None else 0,
-                applied=look.summary() if look is not None else {},
-                state_seq=state_seq,
-            )
-
-        reply: spb.AppearanceReply = self.loop.call(apply, SCENE_TIMEOUT_S)
-        return reply
+        look, mark = self.daemon.off_loop(ApplyAppearance(request.client, options), SCENE_TIMEOUT_S)
+        return spb.AppearanceReply(seed=options.seed, state_seq=self._state_seq(mark), **look)
 
 
 def _appearance_options(request: spb.AppearanceRequest, seed: int) -> AppearanceOptions:

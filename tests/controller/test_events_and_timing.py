@@ -95,3 +95,13 @@ def test_state_decimation_follows_the_device_clock() -> None:
     assert sink.times_s[5:] == [0.01, 0.02]
     _publish_at(publisher, [20] * 25)  # the clock stands still (brakes): every 10th tick
     assert sink.times_s[7:] == [0.02, 0.02]
+
+
+def test_a_reset_soon_after_a_reset_publishes_its_first_slot() -> None:
+    """The new world's clock can come back to the very slot the old one last took (a
+    demonstration's reset 15 ms after a scene load's): it is taken again."""
+    sink = _Sink()
+    publisher = StatePublisher(sink, decimation=10)
+    _publish_at(publisher, list(range(1, 16)))
+    _publish_at(publisher, list(range(1, 12)))
+    assert sink.times_s == [0.01, 0.01]

@@ -16,7 +16,7 @@ def test_the_loop_process_imports_no_zenoh_protobuf_or_mcap() -> None:
     run in a process that never loads them."""
     probe = (
         "import sys, controller.daemon.loop_process, controller.daemon.loop_requests\n"
-        "import sim.plugin.daemon\n"
+        "import sim.plugin.daemon, sim.plugin.sim_requests\n"
         f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({WIRE_LIBRARIES!r})))"
     )
     loaded = subprocess.run(

@@ -6,6 +6,7 @@ depend on each other's motions.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,7 +21,13 @@ from controller.streams import Event, RobotState, Stream
 from sim.plugin.client import SimClient
 from tether.daemon_process import DaemonProcess
 
-DAEMON_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
+#: ``TETHER_TEST_PROCESSES=split`` runs the package against a daemon with its loop in a
+#: process of its own (``tether controller --processes split``).
+PROCESSES = os.environ.get("TETHER_TEST_PROCESSES", "one")
+DAEMON_ARGS = [
+    *("--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"),
+    *("--processes", PROCESSES),
+]
 
 
 @pytest.fixture(scope="package")

@@ -19,12 +19,17 @@ STOPPED_S = 3.0
 
 
 def _render_worker(daemon_pid: int) -> int:
-    """The PID of the daemon's render process (multiprocessing's spawned child)."""
-    for task in Path(f"/proc/{daemon_pid}/task").iterdir():
-        for child in (task / "children").read_text().split():
-            cmdline = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ")
-            if b"spawn_main" in cmdline:
-                return int(child)
+    """The PID of the daemon's render process (multiprocessing's spawned child: of the
+    daemon, or of its loop process when the loop has one)."""
+    parents = [daemon_pid]
+    while parents:
+        pid = parents.pop()
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            for child in (task / "children").read_text().split():
+                cmdline = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ")
+                if b"spawn_main" in cmdline:
+                    return int(child)
+                parents.append(int(child))
     pytest.fail(f"the daemon (pid {daemon_pid}) has no render process")
 
 

@@ -18,12 +18,18 @@ from controller.client import ClientError, RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
 from controller.streams import Stream
+from learning.demonstration import load_demonstration
+from sim.plugin.client import SimClient
 from tests.integration.conftest import servo_to, settle, wait_event, wait_for
 from tests.integration.test_crash import alive, children
 from tether.daemon_process import DaemonProcess
+from tether.demos.record import DAEMON_ARGS as DEMO_ARGS
+from tether.demos.record import record_demo
 
 SPLIT_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
 SPLIT_ARGS += ["--processes", "split"]
+#: The shortest demonstration.
+DEMO_SCENE = "chain_lock_3"
 
 
 def loop_process(daemon: DaemonProcess) -> tuple[int, int]:
@@ -123,12 +129,43 @@ def test_a_recording_holds_state_events_and_the_commands(
     assert summary.dropped == 0
 
 
-def test_the_services_a_split_daemon_offers_say_what_it_lacks(client: TetherClient) -> None:
+def test_the_sims_services_go_through_the_loop_process(client: TetherClient) -> None:
+    sim = SimClient(client)
     info = client.info()
-    assert info.mode in ("hold", "twist") and info.backends["arm"] == "sim"
-    assert "sim/reset" not in info.services and "skill/start" in info.services
-    with pytest.raises(RequestRejectedError, match="no service 'sim/reset'"):
-        client.call("sim/reset", pb.InfoRequest(), pb.InfoReply)
+    assert info.backends["arm"] == "sim" and "sim/demonstrate" in info.services
+    reply = sim.reset(seed=1)
+    assert reply.scene == "empty" and client.state().seq > reply.state_seq
+    truth = sim.ground_truth()
+    assert truth.scene == "empty" and truth.time_s >= 0.0
+    with pytest.raises(RequestRejectedError, match="no mechanism") as refused:
+        sim.reset(start="free")  # the empty scene has no mechanism to start free of
+    assert refused.value.field == "start"
+    image = sim.snapshot(64, 48)
+    assert image.shape == (48, 64, 3) and image.std() > 0
+    look = sim.appearance(seed=3, randomize=True)
+    assert look.randomized and client.state().seq > look.state_seq
+    sim.appearance(randomize=False, distractors=0)  # the scene's own look back
+    wait_for(lambda: client.state().mode == "hold", 5.0, "hold after the reloads")
+
+
+def test_a_seeded_demonstration_records_the_same_states_as_in_one_process(
+    tmp_path: Path,
+) -> None:
+    """The sim's scene load and demonstration through the loop process: the recording
+    begins with the reset scene, as in one process, so a seeded one holds the very same
+    states (bit for bit) and the same events."""
+    one = record_demo(DEMO_SCENE, "expert", tmp_path / "one.mcap", seed=5)
+    args = [*DEMO_ARGS, "--processes", "split", "--camera-hz", "5"]
+    with DaemonProcess([*args, "--record-dir", str(tmp_path / "split")]) as daemon:
+        with TetherClient(transport=daemon.transport, name="split-demo") as c:
+            split = record_demo(DEMO_SCENE, "expert", tmp_path / "split.mcap", seed=5, client=c)
+    assert one.opened and split.opened
+    a, b = load_demonstration(one.path), load_demonstration(split.path)
+    assert np.array_equal(a.times_s, b.times_s) and a.times_s[0] == pytest.approx(0.01)
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.forces_base, b.forces_base)
+    events = "tether/panda/events"
+    assert one.counts[events] == split.counts[events]  # the switch to teach mode too
 
 
 def test_a_world_reset_and_a_tare_go_through_the_loop_process(client: TetherClient) -> None:

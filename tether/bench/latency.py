@@ -6,6 +6,11 @@ on one host, so one clock. ``command_latency_us``: this process streams (zero) t
 at sending; the daemon's loop measures from that stamp to the ``write_once`` that applied it
 (half a tick of it, on average, is the wait for the next tick). Targets: state p50 <= 150 µs,
 command p99 <= 1.5 ms.
+
+The twists go out at ``twist_rate_hz`` on average, each period drawn from ±50 % of the
+mean: at a fixed period the stream locks to one phase of the loop's tick for the whole run,
+and the wait for the tick, 0 to 1 ms by that phase, would be drawn once per run, not once
+per twist (runs of the same build differed by 1 ms in p50).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ def run_latency_bench(
             client.stats(reset=True)
             latencies: list[float] = []
             sent = 0
+            rng = np.random.default_rng(0)
             with client.twist_streamer(deadline_ms=100) as twists:
                 period = 1.0 / twist_rate_hz
                 began = time.perf_counter()
@@ -44,7 +50,7 @@ def run_latency_bench(
                 while time.perf_counter() - began < seconds:
                     twists.send([0.0] * 6)
                     sent += 1
-                    next_send += period
+                    next_send += period * rng.uniform(0.5, 1.5)
                     latencies.extend(stream.drain())
                     time.sleep(max(0.0, next_send - time.perf_counter()))
             latencies.extend(stream.drain())
