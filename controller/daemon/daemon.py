@@ -127,14 +127,13 @@ class Daemon:
         if cfg.processes == "split":
             return self._start_split(began)
         try:
-            choice = cfg.devices
-            self.plugin = load_plugin(choice.backend)
-            self.devices: Devices = open_devices(choice, cfg.robot, self.plugin)
-            self._closers.append(self.devices.close)
-            if choice.hardware_config is not None:  # the plug-in of the configured arm
-                self.plugin = load_plugin(self.devices.backends["arm"])
-            self.plugin.attach(self.devices)
+            # The arm's plug-in, known before anything opens: a robot that must not be
+            # exposed without TLS is refused before the daemon takes it.
+            self.plugin = load_plugin(cfg.devices.arm_backend())
             check_exposure(cfg.transport, self.plugin.real_devices)
+            self.devices: Devices = open_devices(cfg.devices, cfg.robot, self.plugin)
+            self._closers.append(self.devices.close)
+            self.plugin.attach(self.devices)
             self.session = cfg.transport.open("daemon")
             self._closers.append(self.session.close)
             self._refuse_a_second_daemon()
@@ -149,7 +148,9 @@ class Daemon:
         the daemon's face: zenoh, the publishers, the services and the recordings."""
         cfg = self.config
         try:
-            self.plugin = load_plugin(cfg.devices.backend)
+            # The arm's plug-in, as the loop process loads it: it says whether these are real
+            # devices (which must not be exposed without TLS) and what services they add.
+            self.plugin = load_plugin(cfg.devices.arm_backend())
             check_exposure(cfg.transport, self.plugin.real_devices)
             self.session = cfg.transport.open("daemon")
             self._closers.append(self.session.close)

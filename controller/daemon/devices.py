@@ -55,6 +55,22 @@ class DeviceChoice:
     hardware_config: Path | None = None
     camera: bool = True
 
+    def arm_backend(self) -> str:
+        """The arm's backend, which names the daemon's plug-in: ``backend``, or the arm
+        table's of ``hardware_config`` (read and checked, nothing opened). Raises ConfigError
+        or ValueError, as opening the devices would."""
+        if self.hardware_config is None:
+            return self.backend
+        path = self.hardware_config
+        try:
+            config = parse_hardware_config(hardware_tables(path), str(path))
+        except ConfigError as exc:
+            raise ConfigError(exc.field, exc.reason, path) from None
+        arm = config.devices.get("arm")
+        if arm is None:
+            raise ValueError(f"--config: {path} configures no [arm]")
+        return arm.backend
+
 
 @dataclass
 class Devices:

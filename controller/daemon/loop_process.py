@@ -725,10 +725,8 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
     host: LoopHost | None = None
     started = False
     try:
-        plugin = load_plugin(settings.devices.backend)
+        plugin = load_plugin(settings.devices.arm_backend())
         devices = open_devices(settings.devices, settings.robot, plugin)
-        if settings.devices.hardware_config is not None:
-            plugin = load_plugin(devices.backends["arm"])
         plugin.attach(devices)
         state = RingState(rings["state"], tick_fd, lossless=not devices.arm.real_time)
         outputs.world = lambda: state.world

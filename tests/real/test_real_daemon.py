@@ -121,3 +121,16 @@ def test_a_policy_from_sim_runs_on_the_robot_and_reports_its_own_outcome(
     started = [e for e in seen if e.kind == "SKILL_STARTED"]
     assert started and started[0].details["type"] == "hybrid_automaton"
     assert not [e for e in seen if e.kind == "REJECTED"]  # nothing it asked was refused
+
+
+@pytest.mark.parametrize("processes", ["one", "split"])
+def test_a_robot_toml_arm_is_not_exposed_without_tls(
+    processes: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The exposure check knows the arm of the robot.toml before anything opens, the loop
+    process too: no robot (none at this address) is ever reached."""
+    config = tmp_path / "robot.toml"
+    config.write_text('robot = "panda"\n[arm]\nbackend = "franka"\nrobot_ip = "127.0.0.99"\n')
+    argv = ["controller", "--config", str(config), "--no-camera", "--processes", processes]
+    assert main([*argv, "--listen", "tcp/0.0.0.0:17447"]) != 0
+    assert "only with mutual TLS" in capsys.readouterr().err
