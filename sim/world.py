@@ -12,6 +12,7 @@ what a controller reads is exact for the state it acts on.
 
 from __future__ import annotations
 
+import os
 import secrets
 import threading
 import time
@@ -233,7 +234,10 @@ class SimWorld:
         if target - now > 0.002:  # sleep wakes up late on a shared VM: spin the last ms
             time.sleep(target - now - 0.0015)
         while time.perf_counter() < target:
-            pass
+            # Spin, but give the core (and the interpreter lock) to any thread that can run:
+            # a normal thread's spin otherwise takes it from the daemon's own publishers.
+            # At SCHED_FIFO this yields only to threads of the same priority.
+            os.sched_yield()
 
     def start(self) -> None:
         """In real-time pace, let time run (arm on its brakes) until a controller takes the

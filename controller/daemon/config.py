@@ -38,10 +38,9 @@ class DaemonConfig:
         for the loop process of real devices that pace it).
     switch_interval_s: The interpreter's thread switch interval while the loop runs [s]:
         how long another thread may keep the interpreter lock when the loop wants it.
-    processes: ``one``: the loop on the daemon's main thread; ``split``: the loop in a
-        process of its own, without zenoh, protobuf or MCAP (``controller.daemon.split``;
-        so far without the gripper, the camera, ``ft/bias``, ``world/reset`` and the
-        backend's own services).
+    processes: ``split`` (the default): the loop in a process of its own, without zenoh,
+        protobuf or MCAP (``controller.daemon.split``); ``one``: the loop on the daemon's
+        main thread, beside them.
     """
 
     robot: str = "panda"
@@ -56,7 +55,7 @@ class DaemonConfig:
     record_dir: Path = field(default_factory=default_record_dir)
     realtime_priority: int | None = None
     switch_interval_s: float = 0.0002
-    processes: str = "one"
+    processes: str = "split"
 
     def __post_init__(self) -> None:
         Keys(self.robot)  # validates the name

@@ -25,7 +25,7 @@ every device in ``[backend]``. The other sections::
     realtime_priority = 0      # SCHED_FIFO priority (0: none; unset: 49 for a split loop
                                # of real devices)
     switch_interval_us = 200.0
-    processes = "one"          # "split": the loop in a process of its own
+    processes = "split"        # the loop in a process of its own; "one": beside the I/O
 
     [control]
     lease_lapse_ms = 500.0     # the command lease lapses this long after its holder's last

@@ -174,6 +174,11 @@ class RingState:
         return self._ring.written
 
     @property
+    def written(self) -> int:
+        """The records written so far."""
+        return self._ring.written
+
+    @property
     def world(self) -> int:
         """How many times the devices' state changed under the loop so far."""
         return int(self._record["world"])
@@ -533,34 +538,48 @@ def _forward_events(queue: SimpleQueue[tuple[str, Any] | None], conn: Connection
             return
 
 
-def _answer(host: LoopHost, conn: Connection, lock: threading.Lock, message: Any) -> None:
-    """Run one request and send its reply: (id, True, value) or (id, False, failure), the
-    failure as plain data (origin, reason, field, stage)."""
+@dataclass(frozen=True)
+class _Marked:
+    """A request for the loop thread that also returns the count of state records once its
+    tick's is written: the I/O process answers after it published those, so a client that
+    asks for a state after the reply sees what the request did, as in one process."""
+
+    request: Callable[[ControlLoop], Any]
+    state: RingState
+
+    def __call__(self, loop: ControlLoop) -> tuple[Any, int]:
+        return self.request(loop), self.state.written + 1
+
+
+def _answer(
+    host: LoopHost, state: RingState, conn: Connection, lock: threading.Lock, message: Any
+) -> None:
+    """Run one request and send its reply: (id, True, value, mark) or (id, False, failure,
+    0), the failure as plain data (origin, reason, field, stage); ``mark``: the state
+    records to publish before the reply (``_Marked``), 0 for none."""
     request_id, payload, timeout_s, urgent = message
     stage = "prepare"
     try:
         request = pickle.loads(payload)
         if getattr(request, "off_loop", False):
             stage = "off_loop"
-            reply: tuple[Any, ...] = (request_id, True, request.run(host))
+            reply: tuple[Any, ...] = (request_id, True, request.run(host), 0)
         else:
             if not callable(request):
                 request = request.prepare()  # here, off the loop thread
             stage = "loop"
-            reply = (request_id, True, host.loop.call(request, timeout_s, urgent))
+            value, mark = host.loop.call(_Marked(request, state), timeout_s, urgent)
+            reply = (request_id, True, value, mark)
     except LoopError as exc:
-        reply = (request_id, False, (exc.origin, exc.reason, exc.field, stage))
+        reply = (request_id, False, (exc.origin, exc.reason, exc.field, stage), 0)
     except SkillSpecError as exc:
-        reply = (request_id, False, ("SkillSpecError", exc.reason, exc.field, stage))
+        reply = (request_id, False, ("SkillSpecError", exc.reason, exc.field, stage), 0)
     except TimeoutError as exc:
-        reply = (request_id, False, ("TimeoutError", str(exc), "", stage))
+        reply = (request_id, False, ("TimeoutError", str(exc), "", stage), 0)
     except Exception as exc:  # a refusal naming its field (a lease held), or a bug of ours
         reason = str(getattr(exc, "reason", None) or exc)
-        reply = (
-            request_id,
-            False,
-            (type(exc).__name__, reason, str(getattr(exc, "field", "")), stage),
-        )
+        failure = (type(exc).__name__, reason, str(getattr(exc, "field", "")), stage)
+        reply = (request_id, False, failure, 0)
     with lock:
         try:
             conn.send(reply)
@@ -568,7 +587,7 @@ def _answer(host: LoopHost, conn: Connection, lock: threading.Lock, message: Any
             pass
 
 
-def _serve_requests(host: LoopHost, conn: Connection) -> None:
+def _serve_requests(host: LoopHost, state: RingState, conn: Connection) -> None:
     """Take requests until the I/O process hangs up; then ask the loop to end."""
     lock = threading.Lock()
     helper_priority()
@@ -583,7 +602,7 @@ def _serve_requests(host: LoopHost, conn: Connection) -> None:
                 break
             if message is None:
                 break
-            pool.submit(_answer, host, conn, lock, message)
+            pool.submit(_answer, host, state, conn, lock, message)
     finally:  # however this thread ends, the loop must not run on unattended
         host.stopping.set()
         host.loop.request_stop()
@@ -746,7 +765,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         outputs.queue.put(("hello", hello))
         started = True
         threading.Thread(
-            target=_serve_requests, args=(host, requests), name="requests", daemon=True
+            target=_serve_requests, args=(host, state, requests), name="requests", daemon=True
         ).start()
         loop.run()
     except BaseException as exc:

@@ -71,6 +71,12 @@ from drivers.gripper import GripperState
 log = logging.getLogger(__name__)
 #: Records per ring: 1 s of state, and more commands than a tick drains.
 STATE_RING, SKILL_RING, COMMAND_RING = 1024, 64, 64
+#: The longest a reply waits for the state of its request's tick to be published.
+CATCH_UP_S = 0.5
+#: The threads that publish states and events (``_pump``, ``_receive_events``).
+PUBLISHING_THREADS = ("loop-state", "loop-events")
+#: New worlds whose first state's ``seq`` a reply may still ask for (``published_by``).
+WORLD_MARKS_KEPT = 16
 #: Frames in the camera's ring: a publisher that falls 4 frames behind loses the oldest.
 CAMERA_RING = 4
 #: How long the loop process may take to open its devices and hold the arm [s] (the sim
@@ -121,6 +127,9 @@ class LoopProcess:
         self._world_lock = threading.Lock()
         self._published = threading.Condition()
         self._records_published = 0
+        #: For the first state record of each world (by its index in the ring): the ``seq``
+        #: of the last state published before it. A few are kept; a reply waits for one.
+        self._seq_before_world: dict[int, int] = {}
         self.state_pub: StatePublisher | None = None
         self.wrench_pub: WrenchPublisher | None = None
         self.skill_pub: SkillPublisher | None = None
@@ -215,7 +224,7 @@ class LoopProcess:
         try:
             with self._send_lock:
                 self._conn.send((request_id, pickle.dumps(request), timeout_s, urgent))
-            ok, value = future.result(timeout_s + REPLY_MARGIN_S)
+            ok, value, mark = future.result(timeout_s + REPLY_MARGIN_S)
         except (BrokenPipeError, OSError):
             raise LoopError("the loop process is gone") from None
         except TimeoutError:
@@ -225,6 +234,8 @@ class LoopProcess:
         finally:
             self._pending.pop(request_id, None)
         if ok:
+            if mark:
+                self._wait_published(mark)
             return value
         origin, reason, field, stage = value
         if origin == "TimeoutError":
@@ -232,6 +243,16 @@ class LoopProcess:
         if origin == "SkillSpecError" and stage == "prepare":
             raise SkillSpecError(field, reason)
         raise LoopError(reason, field, origin)
+
+    def _wait_published(self, mark: int) -> None:
+        """Wait (a tick, normally) until the state records before ``mark`` are published: a
+        reply then follows the state of the tick its request ran in. Not on the threads that
+        publish them (an action run before a new world's first state may ask the loop), and
+        not for long: a loop that stopped writes no more."""
+        if threading.current_thread().name in PUBLISHING_THREADS:
+            return
+        with self._published:
+            self._published.wait_for(lambda: self._records_published >= mark, CATCH_UP_S)
 
     def schedule(self, time_s: float, action: Callable[[], None]) -> None:
         """Run ``action()`` before the first state record at or after device time
@@ -251,7 +272,7 @@ class LoopProcess:
             ):
                 raise LoopError("the states before the resync were not published in time")
             assert self.state_pub is not None
-            return self.state_pub.last_seq
+            return self._seq_before_world.get(mark, self.state_pub.last_seq)
 
     def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
         """Run ``action()`` before the first state record of a world newer than the one
@@ -367,12 +388,12 @@ class LoopProcess:
     def _receive_replies(self) -> None:
         while True:
             try:
-                request_id, ok, value = self._conn.recv()
+                request_id, ok, value, mark = self._conn.recv()
             except (EOFError, OSError):
                 return
             future = self._pending.get(request_id)
             if future is not None and not future.done():
-                future.set_result((ok, value))
+                future.set_result((ok, value, mark))
 
     def _receive_events(self) -> None:
         while True:
@@ -396,7 +417,7 @@ class LoopProcess:
         self.ended = f"the loop process ended ({how})"
         for future in list(self._pending.values()):
             if not future.done():
-                future.set_result((False, ("LoopError", self.ended, "", "loop")))
+                future.set_result((False, ("LoopError", self.ended, "", "loop"), 0))
         if not self.stopping.is_set():
             self._events.publish(
                 Kind.SAFETY_STOP,
@@ -416,7 +437,7 @@ class LoopProcess:
         states = np.zeros(64, records.STATE)
         skills = np.zeros(8, records.SKILL)
         grippers = np.zeros(8, records.GRIPPER)
-        last_ft = -1
+        last_ft, record_world = -1, -1
         while not self.stopping.is_set():
             try:
                 os.read(self._tick_fd, 8)  # the loop's tick (or several): records to read
@@ -427,12 +448,26 @@ class LoopProcess:
             while (count := gripper_reader.read(grippers).count) > 0:
                 self._publish_grippers(grippers[:count])
             while (count := state_reader.read(states).count) > 0:
+                first = state_reader.cursor - count
                 for k in range(count):
+                    if int(states[k]["world"]) != record_world:
+                        record_world = int(states[k]["world"])
+                        self._note_world_start(first + k)
                     last_ft = self._publish_state(states[k], last_ft)
                 state_reader.acknowledge()
                 with self._published:
                     self._records_published = state_reader.cursor
                     self._published.notify_all()
+
+    def _note_world_start(self, index: int) -> None:
+        """Record index ``index`` is a new world's first: keep the ``seq`` before it for
+        ``published_by`` (the reply's mark is that index, and more states may be out by the
+        time the reply asks)."""
+        assert self.state_pub is not None
+        with self._published:
+            self._seq_before_world[index] = self.state_pub.last_seq
+            while len(self._seq_before_world) > WORLD_MARKS_KEPT:
+                del self._seq_before_world[min(self._seq_before_world)]
 
     def _publish_state(self, r: np.void, last_ft: int) -> int:
         time_s = float(r["time_s"])

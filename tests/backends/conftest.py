@@ -12,6 +12,14 @@ from drivers.device import Device
 from drivers.force_torque import ForceTorqueSensor
 from drivers.gripper import Gripper
 from tests.backends.factories import FACTORIES
+from tests.real import standins
+
+
+@pytest.fixture(scope="package", autouse=True)
+def _release_standins() -> Iterator[None]:
+    """The real backends' shared stand-ins end with this package, not with the session."""
+    yield
+    standins.release_shared()
 
 
 def _connected(kind: str, name: str) -> Iterator[Device]:

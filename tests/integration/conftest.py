@@ -21,9 +21,9 @@ from controller.streams import Event, RobotState, Stream
 from sim.plugin.client import SimClient
 from tether.daemon_process import DaemonProcess
 
-#: ``TETHER_TEST_PROCESSES=split`` runs the package against a daemon with its loop in a
-#: process of its own (``tether controller --processes split``).
-PROCESSES = os.environ.get("TETHER_TEST_PROCESSES", "one")
+#: ``TETHER_TEST_PROCESSES=one`` runs the package against a daemon with its loop on its
+#: main thread (``tether controller --processes one``); the default is the split.
+PROCESSES = os.environ.get("TETHER_TEST_PROCESSES", "split")
 DAEMON_ARGS = [
     *("--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"),
     *("--processes", PROCESSES),

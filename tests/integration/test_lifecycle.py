@@ -27,11 +27,12 @@ def test_a_signal_holds_the_robot_closes_recordings_and_exits_cleanly(
             with client.events() as events:
                 client.start_recording(path.name)
                 client.state()
-                assert daemon.stop(sig) == 0
+                status = daemon.stop(sig)
                 shutdown_events = events.drain()
     finally:
         daemon.kill()
     output = "\n".join(daemon.output)
+    assert status == 0, f"exit status {status}:\n{output}"
     assert "holding the robot and shutting down" in output
     assert "stopped: robot held, recordings closed, devices released" in output
     # The last mode change before exit is to hold.

@@ -20,7 +20,7 @@ from controller.protocol.wire import encoding_of
 from controller.streams import Stream
 from learning.demonstration import load_demonstration
 from sim.plugin.client import SimClient
-from tests.integration.conftest import servo_to, settle, wait_event, wait_for
+from tests.integration.conftest import PROCESSES, servo_to, settle, wait_event, wait_for
 from tests.integration.test_crash import alive, children
 from tether.daemon_process import DaemonProcess
 from tether.demos.record import DAEMON_ARGS as DEMO_ARGS
@@ -47,7 +47,14 @@ def _cmdline(pid: int) -> str:
 
 
 @pytest.fixture(scope="module")
-def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DaemonProcess]:
+def split(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[DaemonProcess]:
+    """The package's daemon where it is split (the default), else one of this module's: a
+    second daemon beside the first would share a 2-core host's cores with it."""
+    if PROCESSES == "split":
+        yield request.getfixturevalue("daemon")
+        return
     folder = tmp_path_factory.mktemp("split")
     process = DaemonProcess([*SPLIT_ARGS, "--record-dir", str(folder)]).start()
     yield process

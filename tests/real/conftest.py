@@ -14,6 +14,13 @@ from tests.real import standins
 from tests.real.standin_netft import FakeNetFt
 
 
+@pytest.fixture(scope="package", autouse=True)
+def _release_standins() -> Iterator[None]:
+    """The shared stand-ins end with this package, not with the session."""
+    yield
+    standins.release_shared()
+
+
 @pytest.fixture(scope="session")
 def franky_sim() -> standins.FrankySim:
     """The shared franky-sim server."""

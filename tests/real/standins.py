@@ -125,6 +125,7 @@ class FrankySim:
 
 _lock = threading.Lock()
 _shared: dict[str, Any] = {}
+_closers: dict[str, Any] = {}  # each running instance's stop, by name
 
 
 def _shared_instance(name: str, make: Any, alive: Any = None) -> Any:
@@ -132,8 +133,21 @@ def _shared_instance(name: str, make: Any, alive: Any = None) -> Any:
         current = _shared.get(name)
         if current is None or (alive is not None and not alive(current)):
             current = _shared[name] = make()
-            atexit.register(current.stop if hasattr(current, "stop") else current.close)
+            _closers[name] = current.stop if hasattr(current, "stop") else current.close
+            atexit.register(_closers[name])
         return current
+
+
+def release_shared() -> None:
+    """Stop every shared stand-in now (the next use starts a new one): franky-sim's server
+    and the fake Net F/T box run their 1 kHz loops even with no client, and would take the
+    cores from the timing-sensitive tests of other packages."""
+    with _lock:
+        for name, close in _closers.items():
+            close()
+            atexit.unregister(close)
+            del _shared[name]
+        _closers.clear()
 
 
 def shared_franky_sim() -> FrankySim:

@@ -32,7 +32,7 @@ def _stamp_latency(data: bytes, received_ns: int) -> float:
 
 
 def run_latency_bench(
-    seconds: float = 5.0, twist_rate_hz: float = 250.0, processes: str = "one"
+    seconds: float = 5.0, twist_rate_hz: float = 250.0, processes: str = "split"
 ) -> dict[str, object]:
     with DaemonProcess(["--no-camera", "--pace", "realtime", "--processes", processes]) as daemon:
         with TetherClient(transport=daemon.transport, name="bench-latency") as client:

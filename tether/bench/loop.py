@@ -84,7 +84,7 @@ def run_loop_bench(
     slow_subscriber: bool = True,
     realtime_priority: int | None = None,
     switch_interval_us: float = 200.0,
-    processes: str = "one",
+    processes: str = "split",
 ) -> dict[str, object]:
     args = [
         "--processes",

@@ -29,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     loop.add_argument(
         "--processes",
         choices=("one", "split"),
-        help="the daemon's layout (tether controller --processes; default one). With "
+        help="the daemon's layout (tether controller --processes; default split). With "
         "--backend franka: hold through the daemon, with a 1 kHz counter thread beside it",
     )
     loop.add_argument("--json", action="store_true", help="print one JSON object")
@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     latency.add_argument(
         "--processes",
         choices=("one", "split"),
-        default="one",
+        default="split",
         help="the daemon's layout (tether controller --processes)",
     )
     latency.set_defaults(run=_run_latency)
@@ -148,7 +148,7 @@ def _run_loop(args: argparse.Namespace) -> int:
         record=not args.no_record,
         slow_subscriber=not args.no_slow_subscriber,
         realtime_priority=args.realtime_priority,
-        processes=args.processes or "one",
+        processes=args.processes or "split",
         switch_interval_us=args.switch_interval_us,
     )
     _print(result, args.json)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -79,8 +80,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--processes",
         choices=("one", "split"),
-        help="one: the loop on the daemon's main thread (default); split: the loop in a "
-        "process of its own (so far without the gripper, camera and the sim's services)",
+        help="split: the loop in a process of its own, without zenoh, protobuf or MCAP "
+        "(default); one: the loop on the daemon's main thread",
     )
     parser.add_argument(
         "--switch-interval-us",
@@ -161,4 +162,15 @@ def run(args: argparse.Namespace) -> int:
     finally:
         daemon.close()
         log.info("stopped: robot held, recordings closed, devices released")
+    _leave(0)
     return 0
+
+
+def _leave(status: int) -> None:
+    """Exit now, without finalizing the interpreter: zenoh's own threads may still call into
+    Python, and one that does while the interpreter finalizes aborts the process ("FATAL:
+    exception not rethrown", exit -6) after a clean stop. Everything is closed by now."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
