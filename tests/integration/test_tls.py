@@ -47,6 +47,10 @@ class Lab:
         return TransportConfig(connect=(self.endpoint,), tls=tls)
 
 
+#: The lab daemon's command lease [ms] (the default is 500).
+LEASE_LAPSE_MS = 2000
+
+
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Lab]:
     path, other = tmp_path_factory.mktemp("lab"), tmp_path_factory.mktemp("other-lab")
@@ -58,7 +62,12 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Lab]:
     init_lab(other)
     issue(other, "mallory")
     endpoint = "tls/" + free_endpoint().removeprefix("tcp/")
+    # A lease that outlasts a few requests on a loaded 2-core host: the checks send several
+    # in a row and must not see it lapse between two of them.
+    config = path / "daemon.toml"
+    config.write_text(f'[backend]\nname = "sim"\n[control]\nlease_lapse_ms = {LEASE_LAPSE_MS}\n')
     args = [
+        *("--config", str(config)),
         *("--scene", "empty", "--pace", "realtime", "--no-camera"),
         *("--tls", "robot-pc", "--lab", str(path)),
         *("--record-dir", str(tmp_path_factory.mktemp("rec"))),
