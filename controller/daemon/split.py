@@ -73,8 +73,6 @@ log = logging.getLogger(__name__)
 STATE_RING, SKILL_RING, COMMAND_RING = 1024, 64, 64
 #: The longest a reply waits for the state of its request's tick to be published.
 CATCH_UP_S = 0.5
-#: The threads that publish states and events (``_pump``, ``_receive_events``).
-PUBLISHING_THREADS = ("loop-state", "loop-events")
 #: New worlds whose first state's ``seq`` a reply may still ask for (``published_by``).
 WORLD_MARKS_KEPT = 16
 #: Frames in the camera's ring: a publisher that falls 4 frames behind loses the oldest.
@@ -130,6 +128,8 @@ class LoopProcess:
         #: For the first state record of each world (by its index in the ring): the ``seq``
         #: of the last state published before it. A few are kept; a reply waits for one.
         self._seq_before_world: dict[int, int] = {}
+        #: The threads that publish states and events (``_pump``, ``_receive_events``).
+        self._publishing_threads: set[int] = set()
         self.state_pub: StatePublisher | None = None
         self.wrench_pub: WrenchPublisher | None = None
         self.skill_pub: SkillPublisher | None = None
@@ -249,7 +249,7 @@ class LoopProcess:
         reply then follows the state of the tick its request ran in. Not on the threads that
         publish them (an action run before a new world's first state may ask the loop), and
         not for long: a loop that stopped writes no more."""
-        if threading.current_thread().name in PUBLISHING_THREADS:
+        if threading.get_ident() in self._publishing_threads:
             return
         with self._published:
             self._published.wait_for(lambda: self._records_published >= mark, CATCH_UP_S)
@@ -396,6 +396,7 @@ class LoopProcess:
                 future.set_result((ok, value, mark))
 
     def _receive_events(self) -> None:
+        self._publishing_threads.add(threading.get_ident())
         while True:
             try:
                 kind, value = self._event_conn.recv()
@@ -431,6 +432,7 @@ class LoopProcess:
 
     def _pump(self) -> None:
         """Publish every state record, and the skill records, as they come."""
+        self._publishing_threads.add(threading.get_ident())
         state_reader = self._rings["state"].reader()
         skill_reader = self._rings["skill"].reader()
         gripper_reader = self._rings["gripper"].reader()
