@@ -206,7 +206,7 @@ class CameraFeed:
         assert isinstance(color, RawImage)
         rgb = decode_color(color)
         stamp = color.timestamp.ToNanoseconds()
-        depth = self._depth_at(stamp)
+        depth = self._depth_at(stamp, received_ns)
         if depth.shape != rgb.shape[:2]:
             raise FrameError(f"depth: {depth.shape} does not match color {rgb.shape[:2]}")
         try:
@@ -218,13 +218,17 @@ class CameraFeed:
         assert isinstance(info, CameraCalibration)
         return CameraFrame(rgb, depth, camera_matrix(info), color.frame_id, stamp, received_ns)
 
-    def _depth_at(self, stamp_ns: int) -> NDArray[np.float32]:
+    def _depth_at(self, stamp_ns: int, color_received_ns: int) -> NDArray[np.float32]:
         """The depth image of ``stamp_ns``: it follows its colour image on the wire, so
-        older ones are passed over and a newer one means it was lost."""
+        older ones are passed over and a newer one that came after the colour image means
+        it was lost. One that came before it is an earlier frame's whatever its stamp: the
+        device clock goes back when the sim resets."""
         deadline = time.monotonic() + PAIRING_S
         while True:
             try:
-                item, _ = self._depth.next(timeout_s=max(0.0, deadline - time.monotonic()))
+                item, received_ns = self._depth.next(
+                    timeout_s=max(0.0, deadline - time.monotonic())
+                )
             except TimeoutError:
                 break
             if not isinstance(item, RawImage):
@@ -232,7 +236,7 @@ class CameraFeed:
             stamp = item.timestamp.ToNanoseconds()
             if stamp == stamp_ns:
                 return decode_depth(item)
-            if stamp > stamp_ns:
+            if stamp > stamp_ns and received_ns >= color_received_ns:
                 break
         raise FrameError(f"depth: no image with the colour image's stamp {stamp_ns}")
 

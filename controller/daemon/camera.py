@@ -6,8 +6,9 @@
 frame's exposure on the device clock (docs/protocol.md). The thread waits in
 ``camera.read`` (which releases the interpreter lock), so it costs the loop only the
 encoding of each frame. The camera is connected in this thread too: the sim camera starts a
-render process, which takes a second or two, and the daemon is ready (and controlling the
-arm) before that.
+render process, which takes a second or two, while the loop already holds the arm; the
+daemon says it is ready once the camera streams (or failed, or ``CAMERA_START_S`` passed),
+so that a vision client started with it does not meet a silent camera.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
 from drivers.errors import DeviceTimeoutError, DriverError
 
 FRAME_ID = "wrist_camera_optical"
+#: How long the camera may take to connect [s]: the sim's renderer starts in 1-3 s, a
+#: RealSense pipeline in a few.
+CAMERA_START_S = 30.0
 #: The depth topic's unit [m].
 MM = 0.001
 
@@ -77,6 +81,7 @@ class CameraPublisher:
         self._stop = threading.Event()
         self.frames = 0
         self.started = threading.Event()
+        self.settled = threading.Event()  # connected, or failed to
         self._thread = threading.Thread(target=self._run, name="camera", daemon=True)
         self._thread.start()
 
@@ -86,6 +91,8 @@ class CameraPublisher:
         except (DriverError, OSError) as exc:
             self._report(f"camera did not start: {exc}")
             return
+        finally:
+            self.settled.set()
         self.started.set()
         while not self._stop.is_set():
             try:

@@ -34,8 +34,8 @@ import numpy as np
 import zenoh
 from numpy.typing import NDArray
 
+from controller.daemon.camera import CAMERA_START_S, CameraPublisher
 from controller.daemon.camera import FRAME_ID as CAMERA_FRAME_ID
-from controller.daemon.camera import CameraPublisher
 from controller.daemon.commands import StreamedCommands, received_stop, received_twist
 from controller.daemon.config import DaemonConfig
 from controller.daemon.devices import Devices, open_devices
@@ -358,7 +358,8 @@ class Daemon:
         self._token = session.liveliness().declare_token(keys.alive_daemon)
 
     def _start_camera(self, camera: RgbdCamera) -> None:
-        """The camera's topics, from a thread of their own (which connects the camera)."""
+        """The camera's topics, from a thread of their own, which connects the camera: the
+        daemon serves once it did (or failed to), the loop holding the arm meanwhile."""
         self.camera = CameraPublisher(
             camera,
             self._topic("camera/wrist/color"),
@@ -368,6 +369,8 @@ class Daemon:
             self.device_now_s,
         )
         self._closers.append(self.camera.close)
+        if not self.camera.settled.wait(CAMERA_START_S):
+            log.warning("the camera did not connect in %g s; serving without it", CAMERA_START_S)
 
     def device_now_s(self) -> float:
         """The loop's device clock [s] (0 before the loop exists): every topic's log time."""

@@ -10,6 +10,7 @@ wire: the service runs in the loop process too.
 
 from __future__ import annotations
 
+import logging
 import math
 import queue
 import threading
@@ -22,6 +23,7 @@ from controller.daemon.lease import CommandLease
 from drivers.errors import DriverError
 from drivers.gripper import Gripper, GripperState
 
+log = logging.getLogger(__name__)
 GripperCallback = Callable[[bool, dict[str, Any], str], None]
 #: How long a command may run past its own timeout before its request gives up [s].
 COMMAND_MARGIN_S = 5.0
@@ -66,6 +68,8 @@ class GripperService:
         self._on_state = on_state
         self._period = 1.0 / rate_hz
         self.width_m = math.nan
+        self.polls = 0  # states read and handed on
+        self.poll_failures = 0  # reads that raised (a DriverError: the link is down)
         self._jobs: queue.Queue[tuple[GripperCommand, GripperCallback] | None] = queue.Queue(4)
         self._stop = threading.Event()
         self._worker = threading.Thread(target=self._work, name="gripper-worker", daemon=True)
@@ -133,11 +137,15 @@ class GripperService:
             next_time += self._period
             try:
                 s = self.gripper.read_state()
-            except DriverError:
-                s = None
-            if s is not None:
                 self.width_m = s.width_m
                 self._on_state(s)
+                self.polls += 1
+            except Exception as exc:  # the poller must outlive a bad read, or the stream stops
+                self.poll_failures += 1
+                if self.poll_failures == 1 or self.poll_failures % 1000 == 0:
+                    log.warning(
+                        "gripper state read failed (%d so far): %r", self.poll_failures, exc
+                    )
             delay = next_time - time.perf_counter()
             if delay > 0:
                 self._stop.wait(delay)

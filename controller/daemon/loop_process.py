@@ -385,22 +385,28 @@ class OffLoop:
 
 @dataclass(frozen=True)
 class StartCamera(OffLoop):
-    """Connect the camera and stream its frames into the ring ``ring`` (made by the I/O
-    process for ``Hello.camera``'s size). Returns at once; failures come as events."""
+    """Connect the camera (the sim's starts its renderer: a second or two) and stream its
+    frames into the ring ``ring`` (made by the I/O process for ``Hello.camera``'s size).
+    Returns once it streams, "" then, or why it did not start; later failures come as
+    events."""
 
     ring: str
 
-    def run(self, host: LoopHost) -> bool:
+    def run(self, host: LoopHost) -> str:
         camera = host.camera
         if camera is None or host.relay is not None:
-            return False
+            return "the loop process has no camera to stream"
+        try:
+            camera.connect()
+        except (DriverError, OSError) as exc:
+            return str(exc)
         i = camera.intrinsics
         ring = RecordRing.attach(self.ring, records.frame_dtype(i.height, i.width))
         host.relay = threading.Thread(
             target=_relay_camera, args=(host, camera, ring), name="camera-relay", daemon=True
         )
         host.relay.start()
-        return True
+        return ""
 
 
 @dataclass(frozen=True)
@@ -503,14 +509,9 @@ class RingGripper:
 
 
 def _relay_camera(host: LoopHost, camera: RgbdCamera, ring: RecordRing) -> None:
-    """Frames from the camera into the ring, each copied once, in place. The thread waits
-    in ``camera.read`` (outside the interpreter lock) between frames."""
+    """Frames from the connected camera into the ring, each copied once, in place. The
+    thread waits in ``camera.read`` (outside the interpreter lock) between frames."""
     helper_priority()
-    try:
-        camera.connect()
-    except (DriverError, OSError) as exc:
-        host.events.publish(Kind.INFO, "camera", f"camera did not start: {exc}")
-        return
     pose = camera.flange_to_camera.copy()
     while not host.stopping.is_set():
         try:
@@ -554,9 +555,11 @@ class _Marked:
 def _answer(
     host: LoopHost, state: RingState, conn: Connection, lock: threading.Lock, message: Any
 ) -> None:
-    """Run one request and send its reply: (id, True, value, mark) or (id, False, failure,
-    0), the failure as plain data (origin, reason, field, stage); ``mark``: the state
-    records to publish before the reply (``_Marked``), 0 for none."""
+    """Run one request and send its reply: (id, True, value, mark, world) or (id, False,
+    failure, 0, world), the failure as plain data (origin, reason, field, stage); ``mark``:
+    the state records to publish before the reply (``_Marked``), 0 for none; ``world``: the
+    loop's world count once the request ran, which the I/O process may not have seen in a
+    record yet (``LoopProcess.before_next_world``)."""
     request_id, payload, timeout_s, urgent = message
     stage = "prepare"
     try:
@@ -582,7 +585,7 @@ def _answer(
         reply = (request_id, False, failure, 0)
     with lock:
         try:
-            conn.send(reply)
+            conn.send((*reply, state.world))
         except (BrokenPipeError, OSError):
             pass
 

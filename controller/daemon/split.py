@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.daemon.camera import CAMERA_START_S
 from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.loop import MAX_TIMED, LoopError
 from controller.daemon.loop_process import Hello, LoopSettings, StartCamera
@@ -121,6 +122,7 @@ class LoopProcess:
         self._timed: list[tuple[float, Callable[[], None]]] = []
         self._timed_lock = threading.Lock()
         self._world_seen = 0  # the ``world`` count of the newest state record published
+        self._loop_world = 0  # the loop's ``world`` count in the newest reply (ahead of it)
         self._world_actions: list[tuple[int, Callable[[], None]]] = []
         self._world_lock = threading.Lock()
         self._published = threading.Condition()
@@ -275,11 +277,15 @@ class LoopProcess:
             return self._seq_before_world.get(mark, self.state_pub.last_seq)
 
     def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
-        """Run ``action()`` before the first state record of a world newer than the one
-        published now (after the loop's next ``resync``). Returns ``cancel``: True if it
-        withdrew the action before it ran."""
+        """Run ``action()`` before the first state record of a world newer than the loop's
+        now (after the loop's next ``resync``). Returns ``cancel``: True if it withdrew the
+        action before it ran.
+
+        The loop's world is the newest of the one published and those the replies named: a
+        scene load's reply can come before its world's first record is published, and an
+        action keyed to the world published then would run on that record instead."""
         with self._world_lock:
-            entry = (self._world_seen, action)
+            entry = (max(self._world_seen, self._loop_world), action)
             self._world_actions.append(entry)
 
         def cancel() -> bool:
@@ -388,9 +394,12 @@ class LoopProcess:
     def _receive_replies(self) -> None:
         while True:
             try:
-                request_id, ok, value, mark = self._conn.recv()
+                request_id, ok, value, mark, world = self._conn.recv()
             except (EOFError, OSError):
                 return
+            # This thread alone writes it; never under ``_world_lock``, which a world's
+            # actions hold while they may wait for a reply.
+            self._loop_world = max(self._loop_world, world)
             future = self._pending.get(request_id)
             if future is not None and not future.done():
                 future.set_result((ok, value, mark))
@@ -582,8 +591,12 @@ class RingCamera(RgbdCamera):
         return self._pose
 
     def _connect(self) -> None:
-        if not self._loop.call(StartCamera(self._ring.name)):
-            raise DriverError("the loop process has no camera to stream")
+        try:
+            failure = self._loop.call(StartCamera(self._ring.name), CAMERA_START_S)
+        except (LoopError, TimeoutError) as exc:
+            raise DriverError(f"the loop process' camera: {exc}") from None
+        if failure:
+            raise DriverError(failure)
 
     def _close(self) -> None:
         return None

@@ -77,7 +77,7 @@ def test_a_calibration_without_a_camera_matrix_is_named() -> None:
 
 class StandInCamera:
     """Publishes colour, depth and calibration on a robot's camera keys at ``rate_hz``
-    while ``running`` is set."""
+    while ``running`` is set, stamped with the wall clock plus ``offset_ns``."""
 
     def __init__(self, session: zenoh.Session, keys: Keys, rate_hz: float = 20.0) -> None:
         self._pubs = {
@@ -91,6 +91,7 @@ class StandInCamera:
         self.running.set()
         self._closed = threading.Event()
         self._period = 1.0 / rate_hz
+        self.offset_ns = 0
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
@@ -98,7 +99,7 @@ class StandInCamera:
         while not self._closed.is_set():
             if self.running.is_set():
                 stamp = Timestamp()
-                stamp.FromNanoseconds(time.time_ns())
+                stamp.FromNanoseconds(time.time_ns() + self.offset_ns)
                 color, depth = color_image(), depth_image()
                 color.timestamp.CopyFrom(stamp)
                 depth.timestamp.CopyFrom(stamp)
@@ -147,6 +148,23 @@ def test_a_feed_pairs_frames_and_reports_a_silence_and_the_return(
     camera.running.set()
     feed.frame(timeout_s=5.0)
     assert not feed.status().silent
+
+
+def test_a_frame_pairs_when_the_device_clock_went_back(
+    camera_and_feed: tuple[StandInCamera, CameraFeed],
+) -> None:
+    """A sim reset puts the device clock back: the depth images still queued from before
+    have later stamps than the first colour image after it, and must not count as its
+    depth lost."""
+    camera, feed = camera_and_feed
+    first = feed.frame(timeout_s=5.0)
+    time.sleep(0.3)  # a few frames' depth images queue up unread
+    camera.running.clear()
+    time.sleep(0.1)
+    camera.offset_ns = -10_000_000_000
+    camera.running.set()
+    after = feed.frame(timeout_s=5.0)
+    assert after.stamp_ns < first.stamp_ns and feed.status().rejected == 0
 
 
 def test_watch_tells_of_each_silence_once(
