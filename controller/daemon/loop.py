@@ -351,6 +351,10 @@ class ControlLoop:
         (here the two are one)."""
         return mark
 
+    def catch_up(self, timeout_s: float) -> bool:
+        """Whether every state so far is published: here each is, on its own tick."""
+        return True
+
     def describe(self) -> dict[str, Any]:
         """The mode, the running skill, and who holds the command lease, for ``info``."""
         return {

@@ -270,14 +270,18 @@ class PipeEvents:
     """``ports.EventOutput``: events queued for the forwarder thread, which sends them to the
     I/O process (the loop never waits on a pipe). Rejections keep the same budget here as
     there, so a flood of refused twists costs the loop no pipe traffic. Each event carries
-    the ``world`` count it was published in (``RingState.world``), so that the I/O process
-    orders it with the state records."""
+    the ``world`` count it was published in (``RingState.world``) and its mark, the state
+    records written once its tick's is (``RingState.written`` + 1 on the loop's thread, as
+    is, elsewhere): the I/O process publishes it after those, so a client that sees a
+    watchdog's event and then asks for a state sees the hold, as in one process."""
 
     def __init__(self, clock: Any) -> None:
         self.queue: SimpleQueue[tuple[str, Any] | None] = SimpleQueue()
         self._clock = clock
         self._budget = RejectBudget()
         self.world: Callable[[], int] = lambda: 0
+        self.written: Callable[[], int] = lambda: 0
+        self.loop_thread = 0  # the ident of the thread that runs the ticks
 
     def publish(
         self,
@@ -288,7 +292,9 @@ class PipeEvents:
         time_s: float | None = None,
     ) -> None:
         when = self._clock() if time_s is None else time_s
-        event = (int(kind), source, message, dict(details or {}), when, self.world())
+        on_tick = threading.get_ident() == self.loop_thread
+        mark = self.written() + (1 if on_tick else 0)
+        event = (int(kind), source, message, dict(details or {}), when, self.world(), mark)
         self.queue.put(("event", event))
 
     def reject(self, source: str, field: str, reason: str, extra: Any = None) -> None:
@@ -752,6 +758,8 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         plugin.attach(devices)
         state = RingState(rings["state"], tick_fd, lossless=not devices.arm.real_time)
         outputs.world = lambda: state.world
+        outputs.written = lambda: state.written
+        outputs.loop_thread = threading.get_ident()  # this thread runs ``loop.run()``
         gripper = None
         if devices.gripper is not None:
             gripper = GripperService(

@@ -36,6 +36,9 @@ LOOP_TIMEOUT_S = 5.0
 #: clock) a stop waits for that time before it gives up and leaves the recording running [s].
 MAX_STOP_AHEAD_S = 30.0
 RECORD_STOP_TIMEOUT_S = 45.0
+#: How long a stop waits for the publisher to catch up with the loop [s] (the state ring
+#: holds 1 s; a publisher further behind has lost states already).
+STOP_CATCH_UP_S = 2.0
 
 Channels = dict[str, type[Message]]
 Records = dict[str, dict[str, str]]
@@ -147,6 +150,7 @@ class RecordingServices:
             )
         try:
             if at_time is None:
+                self.loop.catch_up(STOP_CATCH_UP_S)  # what the loop did up to now is in it
                 summary = self.daemon.recordings.stop(path, records)
             else:  # stop on the device clock: what is recorded does not hang on this request
                 self.daemon.recordings.check_running(path)  # nothing to wait for: say so now

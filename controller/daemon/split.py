@@ -276,6 +276,17 @@ class LoopProcess:
             assert self.state_pub is not None
             return self._seq_before_world.get(mark, self.state_pub.last_seq)
 
+    def catch_up(self, timeout_s: float) -> bool:
+        """Wait (up to ``timeout_s``) until the states the loop wrote so far are published,
+        and say whether they are: a recording stopped now then holds every state up to now,
+        however far behind the loop the publisher ran (a recording of every topic on a
+        loaded host). Not on the threads that publish."""
+        mark = self._rings["state"].written
+        with self._published:
+            return self._published.wait_for(
+                lambda: self._records_published >= mark or bool(self.ended), timeout_s
+            )
+
     def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
         """Run ``action()`` before the first state record of a world newer than the loop's
         now (after the loop's next ``resync``). Returns ``cancel``: True if it withdrew the
@@ -414,10 +425,16 @@ class LoopProcess:
             if kind == "event":
                 self._publish_event(value)
 
-    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float, int]) -> None:
-        kind, source, message, details, time_s, world = value
+    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float, int, int]) -> None:
+        kind, source, message, details, time_s, world, mark = value
         if world > self._world_seen:  # the event left after a resync its state records show
             self._new_world(world)
+        # After the states of its tick (``PipeEvents``): a tick, normally; not for long when
+        # the loop stopped writing.
+        with self._published:
+            self._published.wait_for(
+                lambda: self._records_published >= mark or self.ended, CATCH_UP_S
+            )
         self._events.publish(kind, source, message, details, time_s=time_s)
 
     def _watch(self) -> None:
@@ -425,6 +442,8 @@ class LoopProcess:
         status = self.process.wait()
         how = f"killed by {signal.Signals(-status).name}" if status < 0 else f"exit {status}"
         self.ended = f"the loop process ended ({how})"
+        with self._published:
+            self._published.notify_all()  # nothing waits for its states any more
         for future in list(self._pending.values()):
             if not future.done():
                 future.set_result((False, ("LoopError", self.ended, "", "loop"), 0))
@@ -440,7 +459,11 @@ class LoopProcess:
             self.stopping.set()
 
     def _pump(self) -> None:
-        """Publish every state record, and the skill records, as they come."""
+        """Publish every state record, and the skill and gripper records, as they come.
+
+        The skill and gripper records go out between batches of states, not once the
+        states are drained: a pump that runs behind the loop (a recording of every topic on
+        a loaded host) drains them only when it has caught up, which can take seconds."""
         self._publishing_threads.add(threading.get_ident())
         state_reader = self._rings["state"].reader()
         skill_reader = self._rings["skill"].reader()
@@ -454,11 +477,13 @@ class LoopProcess:
                 os.read(self._tick_fd, 8)  # the loop's tick (or several): records to read
             except OSError:
                 return
-            while (count := skill_reader.read(skills).count) > 0:
-                self._publish_skills(skills[:count])
-            while (count := gripper_reader.read(grippers).count) > 0:
-                self._publish_grippers(grippers[:count])
-            while (count := state_reader.read(states).count) > 0:
+            while True:
+                while (count := skill_reader.read(skills).count) > 0:
+                    self._publish_skills(skills[:count])
+                while (count := gripper_reader.read(grippers).count) > 0:
+                    self._publish_grippers(grippers[:count])
+                if (count := state_reader.read(states).count) == 0:
+                    break
                 first = state_reader.cursor - count
                 for k in range(count):
                     if int(states[k]["world"]) != record_world:
