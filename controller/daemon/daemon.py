@@ -43,7 +43,13 @@ from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.gripper import GripperService
 from controller.daemon.lease import CommandLease
 from controller.daemon.loop import ControlLoop
-from controller.daemon.loop_process import DescribeBackend, LoopHost, LoopSettings, OffLoop
+from controller.daemon.loop_process import (
+    DescribeBackend,
+    LoopHost,
+    LoopSettings,
+    OffLoop,
+    request_fifo,
+)
 from controller.daemon.modes import REQUESTABLE_MODES
 from controller.daemon.plugins import load_plugin
 from controller.daemon.publishers import (
@@ -400,7 +406,7 @@ class Daemon:
         gc.freeze()
         gc.disable()
         sys.setswitchinterval(self.config.switch_interval_s)
-        realtime = self._raise_priority()
+        realtime = request_fifo(self.config.realtime_priority or 0)
         janitor = threading.Thread(target=self._collect_cycles, name="janitor", daemon=True)
         janitor.start()
         self.events.publish(
@@ -463,17 +469,6 @@ class Daemon:
 
     def stop(self) -> None:
         self.loop.request_stop()
-
-    def _raise_priority(self) -> int:
-        priority = self.config.realtime_priority or 0
-        if priority <= 0:
-            return 0
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        except (PermissionError, OSError) as exc:
-            log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
-            return 0
-        return priority
 
     def _lower_priority(self, priority: int) -> None:
         if priority:

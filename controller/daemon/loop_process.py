@@ -638,18 +638,26 @@ def _enter_realtime(priority: int, switch_interval_s: float) -> int:
     return _raise_priority(priority)
 
 
+def request_fifo(priority: int, policy: int = os.SCHED_FIFO) -> int:
+    """SCHED_FIFO ``priority`` (``policy``: with its flags) for the calling thread. Returns
+    the priority granted: 0 for none asked, or refused (a warning says why)."""
+    if priority <= 0:
+        return 0
+    try:
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
+    except (PermissionError, OSError) as exc:
+        log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
+        return 0
+    return priority
+
+
 def _raise_priority(priority: int) -> int:
     """SCHED_FIFO ``priority`` for the loop thread (this one) and one below for every other
     thread of this process, each with SCHED_RESET_ON_FORK. The helpers must outrank normal
     processes (one preempted while it holds the interpreter lock would hold up the loop),
     and a process they start, the sim camera's renderer, must not inherit real time. A
     thread started later takes its own with ``helper_priority``."""
-    if priority <= 0:
-        return 0
-    try:
-        os.sched_setscheduler(0, _FIFO, os.sched_param(priority))
-    except (PermissionError, OSError) as exc:
-        log.warning("SCHED_FIFO %d refused (%s); running without it", priority, exc)
+    if request_fifo(priority, _FIFO) == 0:
         return 0
     _Helpers.priority = priority - 1
     for thread in threading.enumerate():
