@@ -164,9 +164,12 @@ def test_an_observer_sees_and_may_stop_but_not_move(lab: Lab, alice: TetherClien
 def test_the_commanding_identity_moves_the_arm(lab: Lab, alice: TetherClient) -> None:
     start = settle(alice).position_m
     # 30 mm asked for; 5 mm is enough to tell that it moved, on a loaded host too.
-    stream_twist(alice, [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], seconds=1.0)
-    wait_for(lambda: alice.state().mode == "hold", 5.0, "hold after the stream")
-    assert settle(alice).position_m[1] - start[1] > 0.005
+    with alice.events() as events:
+        sent = stream_twist(alice, [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], seconds=1.0)
+        wait_for(lambda: alice.state().mode == "hold", 5.0, "hold after the stream")
+        moved = settle(alice).position_m[1] - start[1]
+        seen = [(e.kind, e.source, e.message) for e in events.drain()]
+    assert moved > 0.005, f"{moved * 1e3:.1f} mm after {sent} twists; events: {seen}"
     with pytest.raises(RequestRejectedError):  # an authorised but bad request: refused, named
         alice.set_mode("flying")
 
