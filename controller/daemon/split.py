@@ -39,6 +39,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from multiprocessing.connection import Connection
@@ -87,6 +88,11 @@ REPLY_MARGIN_S = 2.0
 STOP_TIMEOUT_S = 5.0
 
 
+#: An event from the loop process: kind, source, message, details, device time [s], world
+#: count, mark (the state records through its tick).
+EventRecord = tuple[int, str, str, dict[str, Any], float, int, int]
+
+
 class LoopProcessError(RuntimeError):
     """The loop process did not start, or ended."""
 
@@ -127,6 +133,9 @@ class LoopProcess:
         self._world_lock = threading.Lock()
         self._published = threading.Condition()
         self._records_published = 0
+        #: Events waiting for the states of their tick (``_receive_events``); the publisher
+        #: sends each right after the state record its mark names.
+        self._events_due: deque[EventRecord] = deque()
         #: For the first state record of each world (by its index in the ring): the ``seq``
         #: of the last state published before it. A few are kept; a reply waits for one.
         self._seq_before_world: dict[int, int] = {}
@@ -416,25 +425,55 @@ class LoopProcess:
                 future.set_result((ok, value, mark))
 
     def _receive_events(self) -> None:
+        """Hand each event to the publisher, which sends it after the states of its tick
+        (``PipeEvents``' mark), so that a client that saw a watchdog's event and asks for a
+        state sees the hold, and a recording stopped at a device time holds the events
+        before it, as in one process. An event the publisher has not taken within
+        CATCH_UP_S (a loop that stopped writing) goes out from here."""
         self._publishing_threads.add(threading.get_ident())
         while True:
             try:
                 kind, value = self._event_conn.recv()
             except (EOFError, OSError):
                 return
-            if kind == "event":
+            if kind != "event":
+                continue
+            with self._published:
+                now = not self._events_due and value[6] <= self._records_published
+                if not now:
+                    now = self._wait_taken(value)
+            if now:
                 self._publish_event(value)
 
-    def _publish_event(self, value: tuple[int, str, str, dict[str, Any], float, int, int]) -> None:
-        kind, source, message, details, time_s, world, mark = value
+    def _wait_taken(self, value: EventRecord) -> bool:
+        """Queue ``value`` for the publisher and wait (under ``_published``) until it took it.
+        Returns True if it did not in time: it is then off the queue, for the caller."""
+
+        def queued() -> bool:
+            return any(e is value for e in self._events_due)
+
+        self._events_due.append(value)
+        self._published.wait_for(lambda: not queued() or bool(self.ended), CATCH_UP_S)
+        if not queued():
+            return False
+        self._events_due = deque(e for e in self._events_due if e is not value)
+        return True
+
+    def _publish_due_events(self, published: int) -> None:
+        """The events whose tick's state records are among the first ``published``."""
+        with self._published:
+            due = []
+            while self._events_due and self._events_due[0][6] <= published:
+                due.append(self._events_due.popleft())
+            if due:
+                self._published.notify_all()
+        for value in due:
+            self._publish_event(value)
+
+    def _publish_event(self, value: EventRecord) -> None:
+        kind, source, message, details, time_s, world, _ = value
         if world > self._world_seen:  # the event left after a resync its state records show
             self._new_world(world)
-        # After the states of its tick (``PipeEvents``): a tick, normally; not for long when
-        # the loop stopped writing.
-        with self._published:
-            self._published.wait_for(
-                lambda: self._records_published >= mark or self.ended, CATCH_UP_S
-            )
         self._events.publish(kind, source, message, details, time_s=time_s)
 
     def _watch(self) -> None:
@@ -490,6 +529,8 @@ class LoopProcess:
                         record_world = int(states[k]["world"])
                         self._note_world_start(first + k)
                     last_ft = self._publish_state(states[k], last_ft)
+                    if self._events_due:
+                        self._publish_due_events(first + k + 1)
                 state_reader.acknowledge()
                 with self._published:
                     self._records_published = state_reader.cursor
