@@ -135,7 +135,7 @@ class LoopProcess:
         self._records_published = 0
         #: Events waiting for the states of their tick (``_receive_events``); the publisher
         #: sends each right after the state record its mark names.
-        self._events_due: deque[EventRecord] = deque()
+        self._events_due: deque[tuple[float, EventRecord]] = deque()  # (arrival [s], event)
         #: For the first state record of each world (by its index in the ring): the ``seq``
         #: of the last state published before it. A few are kept; a reply waits for one.
         self._seq_before_world: dict[int, int] = {}
@@ -428,45 +428,37 @@ class LoopProcess:
         """Hand each event to the publisher, which sends it after the states of its tick
         (``PipeEvents``' mark), so that a client that saw a watchdog's event and asks for a
         state sees the hold, and a recording stopped at a device time holds the events
-        before it, as in one process. An event the publisher has not taken within
-        CATCH_UP_S (a loop that stopped writing) goes out from here."""
+        before it, as in one process. Events the publisher has not taken within CATCH_UP_S
+        (a loop that stopped writing) go out from here; this thread never waits on one,
+        so a publisher far behind delays the events no more than the states."""
         self._publishing_threads.add(threading.get_ident())
         while True:
             try:
-                kind, value = self._event_conn.recv()
+                if self._event_conn.poll(CATCH_UP_S / 5):
+                    kind, value = self._event_conn.recv()
+                    if kind == "event":
+                        with self._published:
+                            self._events_due.append((time.monotonic(), value))
             except (EOFError, OSError):
                 return
-            if kind != "event":
-                continue
-            with self._published:
-                now = not self._events_due and value[6] <= self._records_published
-                if not now:
-                    now = self._wait_taken(value)
-            if now:
-                self._publish_event(value)
+            self._publish_late_events()
 
-    def _wait_taken(self, value: EventRecord) -> bool:
-        """Queue ``value`` for the publisher and wait (under ``_published``) until it took it.
-        Returns True if it did not in time: it is then off the queue, for the caller."""
-
-        def queued() -> bool:
-            return any(e is value for e in self._events_due)
-
-        self._events_due.append(value)
-        self._published.wait_for(lambda: not queued() or bool(self.ended), CATCH_UP_S)
-        if not queued():
-            return False
-        self._events_due = deque(e for e in self._events_due if e is not value)
-        return True
+    def _publish_late_events(self) -> None:
+        """The events that waited for the publisher longer than CATCH_UP_S, oldest first."""
+        late = []
+        with self._published:
+            limit = time.monotonic() - CATCH_UP_S
+            while self._events_due and (self._events_due[0][0] < limit or self.ended):
+                late.append(self._events_due.popleft()[1])
+        for value in late:
+            self._publish_event(value)
 
     def _publish_due_events(self, published: int) -> None:
         """The events whose tick's state records are among the first ``published``."""
         with self._published:
             due = []
-            while self._events_due and self._events_due[0][6] <= published:
-                due.append(self._events_due.popleft())
-            if due:
-                self._published.notify_all()
+            while self._events_due and self._events_due[0][1][6] <= published:
+                due.append(self._events_due.popleft()[1])
         for value in due:
             self._publish_event(value)
 
