@@ -68,7 +68,6 @@ class GripperService:
         self._on_state = on_state
         self._period = 1.0 / rate_hz
         self.width_m = math.nan
-        self.polls = 0  # states read and handed on
         self.poll_failures = 0  # reads that raised (a DriverError: the link is down)
         self._jobs: queue.Queue[tuple[GripperCommand, GripperCallback] | None] = queue.Queue(4)
         self._stop = threading.Event()
@@ -139,7 +138,6 @@ class GripperService:
                 s = self.gripper.read_state()
                 self.width_m = s.width_m
                 self._on_state(s)
-                self.polls += 1
             except Exception as exc:  # the poller must outlive a bad read, or the stream stops
                 self.poll_failures += 1
                 if self.poll_failures == 1 or self.poll_failures % 1000 == 0:

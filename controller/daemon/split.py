@@ -255,15 +255,18 @@ class LoopProcess:
             raise SkillSpecError(field, reason)
         raise LoopError(reason, field, origin)
 
-    def _wait_published(self, mark: int) -> None:
-        """Wait (a tick, normally) until the state records before ``mark`` are published: a
-        reply then follows the state of the tick its request ran in. Not on the threads that
-        publish them (an action run before a new world's first state may ask the loop), and
-        not for long: a loop that stopped writes no more."""
+    def _wait_published(self, mark: int, timeout_s: float = CATCH_UP_S) -> bool:
+        """Wait (a tick, normally) until the state records before ``mark`` are published,
+        and say whether they are: a reply then follows the state of the tick its request
+        ran in. Not on the threads that publish them (an action run before a new world's
+        first state may ask the loop), and not for long: a loop that stopped writes no
+        more, and one that ended is not waited for."""
         if threading.get_ident() in self._publishing_threads:
-            return
+            return False
         with self._published:
-            self._published.wait_for(lambda: self._records_published >= mark, CATCH_UP_S)
+            return self._published.wait_for(
+                lambda: self._records_published >= mark or bool(self.ended), timeout_s
+            )
 
     def schedule(self, time_s: float, action: Callable[[], None]) -> None:
         """Run ``action()`` before the first state record at or after device time
@@ -289,12 +292,8 @@ class LoopProcess:
         """Wait (up to ``timeout_s``) until the states the loop wrote so far are published,
         and say whether they are: a recording stopped now then holds every state up to now,
         however far behind the loop the publisher ran (a recording of every topic on a
-        loaded host). Not on the threads that publish."""
-        mark = self._rings["state"].written
-        with self._published:
-            return self._published.wait_for(
-                lambda: self._records_published >= mark or bool(self.ended), timeout_s
-            )
+        loaded host)."""
+        return self._wait_published(self._rings["state"].written, timeout_s)
 
     def before_next_world(self, action: Callable[[], None]) -> Callable[[], bool]:
         """Run ``action()`` before the first state record of a world newer than the loop's
@@ -445,21 +444,21 @@ class LoopProcess:
 
     def _publish_late_events(self) -> None:
         """The events that waited for the publisher longer than CATCH_UP_S, oldest first."""
-        late = []
-        with self._published:
-            limit = time.monotonic() - CATCH_UP_S
-            while self._events_due and (self._events_due[0][0] < limit or self.ended):
-                late.append(self._events_due.popleft()[1])
-        for value in late:
-            self._publish_event(value)
+        limit = time.monotonic() - CATCH_UP_S
+        self._publish_queued(lambda arrival, _: arrival < limit or bool(self.ended))
 
     def _publish_due_events(self, published: int) -> None:
         """The events whose tick's state records are among the first ``published``."""
+        self._publish_queued(lambda _, event: event[6] <= published)
+
+    def _publish_queued(self, due: Callable[[float, EventRecord], bool]) -> None:
+        """Take the queued events from the oldest while ``due(arrival, event)``, and publish
+        them (outside the lock: a new world's actions may ask the loop)."""
+        taken = []
         with self._published:
-            due = []
-            while self._events_due and self._events_due[0][1][6] <= published:
-                due.append(self._events_due.popleft()[1])
-        for value in due:
+            while self._events_due and due(*self._events_due[0]):
+                taken.append(self._events_due.popleft()[1])
+        for value in taken:
             self._publish_event(value)
 
     def _publish_event(self, value: EventRecord) -> None:
