@@ -8,7 +8,9 @@ RealSense reports it, stored as uint16 counts of ``depth_scale_m``; 0 means no d
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,6 +83,21 @@ class RgbdFrame:
         return out
 
 
+#: Writes one frame: capture time [s] on the device clock, sequence number, colour
+#: (H, W, 3) uint8 and depth (H, W) uint16 counts.
+FrameWriter = Callable[[float, int, NDArray[np.uint8], NDArray[np.uint16]], None]
+
+
+class FrameSink(Protocol):
+    """Where a camera that makes its frames in a process of its own (a renderer, a capture
+    process) writes them from that process, so that the pixels never pass through the
+    interpreter of the process holding the device: the 1 kHz loop's
+    (docs/architecture.md, "Processes"). Picklable, as it is sent to that process; called
+    there once, it returns the function each frame is written with."""
+
+    def __call__(self) -> FrameWriter: ...
+
+
 class RgbdCamera(Device):
     """A streaming RGB-D camera. Backends implement the ``_``-prefixed hooks."""
 
@@ -106,3 +123,23 @@ class RgbdCamera(Device):
 
     @abstractmethod
     def _read(self, timeout_s: float) -> RgbdFrame: ...
+
+    def stream_into(self, sink: FrameSink) -> bool:
+        """Have the process that makes the frames write every later one into ``sink``,
+        instead of delivering them through ``read``. Returns False where the frames are
+        made in this process (``read`` is the only way to them); ``wait_stream`` then
+        says nothing."""
+        self._require_connected()
+        return self._stream_into(sink)
+
+    def _stream_into(self, sink: FrameSink) -> bool:
+        return False
+
+    def wait_stream(self, timeout_s: float) -> None:
+        """While streaming into a sink: return within ``timeout_s`` [s] while the stream
+        lives; raise DriverError, naming why, once it has died."""
+        finite_scalar("timeout_s", timeout_s, 0.0, 3600.0, "s")
+        self._wait_stream(timeout_s)
+
+    def _wait_stream(self, timeout_s: float) -> None:
+        raise NotImplementedError(f"{type(self).__name__} does not stream into a sink")

@@ -5,6 +5,11 @@ timing (docs/architecture.md, Processes), so the camera renders in its own proce
 posts the generalised positions of a capture, the worker renders colour and z-depth into
 shared memory, adds D435i-like noise, and signals completion.
 
+Streaming into a sink (``drivers.camera.FrameSink``), the worker keeps each frame it
+rendered and writes it into the sink itself when the physics side says it is delivered
+(``deliver``): the pixels then never enter the physics side's interpreter, which is the
+1 kHz loop's in the daemon. Otherwise the physics side copies each frame out (``frame``).
+
 Requests and completions travel as bytes on two pipes, never through multiprocessing's
 Event: its set() waits for every waiter to wake and acknowledge, and its is_set() takes a
 lock the other side may hold, so a renderer that stalls (stopped, swapped out, stuck in a
@@ -20,16 +25,21 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
+import struct
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
-from multiprocessing.connection import Connection
+from multiprocessing.connection import Connection, wait
 from multiprocessing.shared_memory import SharedMemory
 from multiprocessing.synchronize import Event
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+
+from drivers.camera import FrameSink, FrameWriter
 
 #: RealSense D435 depth noise model: sigma_z = z² · subpixel / (focal · baseline).
 D435_BASELINE_M = 0.050
@@ -42,6 +52,13 @@ STARTUP_TIMEOUT_S = 60.0
 #: How often an idle worker checks that its parent still lives [s].
 PARENT_CHECK_S = 0.25
 _RENDER, _STOP = b"r", b"s"
+#: Streaming: the sink (pickled) follows; a delivered frame's render number and sequence
+#: follow; drop the frames kept. A render request carries its number.
+_STREAM, _DELIVER, _DROP = b"i", b"d", b"c"
+_NUMBER, _DELIVERY = struct.Struct("<q"), struct.Struct("<qq")
+#: Rendered frames a streaming worker keeps for delivery: the loop delivers each some 50 ms
+#: after its capture, so two or three are ever waiting.
+KEPT_FRAMES = 8
 
 
 @dataclass(frozen=True)
@@ -129,6 +146,8 @@ class RenderWorker:
         ready = ctx.Event()
         self._nq, self._nmocap = nq, nmocap
         self.busy = False
+        #: The number of the last render requested: the one ``poll`` finishes.
+        self.render_number = 0
         self._process = ctx.Process(
             target=_worker_main,
             args=(
@@ -169,17 +188,16 @@ class RenderWorker:
         self._state[1 + nq : 1 + nq + 3 * nm] = mocap_pos.reshape(-1)
         self._state[1 + nq + 3 * nm :] = mocap_quat_wxyz.reshape(-1)
         try:
-            self._request.send_bytes(_RENDER)
+            self._request.send_bytes(_RENDER + _NUMBER.pack(self.render_number + 1))
         except OSError:
             return False  # the worker is gone: ``alive`` says so
+        self.render_number += 1
         self.busy = True
         return True
 
-    def poll(
-        self, timeout_s: float = 0.0
-    ) -> tuple[float, NDArray[np.uint8], NDArray[np.uint16]] | None:
-        """The finished frame (capture time, colour, depth) if one is ready within
-        ``timeout_s`` [s], else None."""
+    def poll(self, timeout_s: float = 0.0) -> float | None:
+        """The capture time [s] of the frame finished within ``timeout_s`` [s], else None.
+        Its pixels are ``frame()``, or kept by a streaming worker for ``deliver``."""
         if not self.busy:
             return None
         try:
@@ -189,11 +207,41 @@ class RenderWorker:
         except (EOFError, OSError):  # the worker died mid-frame: ``alive`` says so
             return None
         self.busy = False
-        return float(self._state[0]), self._color.copy(), self._depth.copy()
+        return float(self._state[0])
+
+    def frame(self) -> tuple[NDArray[np.uint8], NDArray[np.uint16]]:
+        """Copies of the colour and depth of the frame ``poll`` last returned (not
+        streaming)."""
+        return self._color.copy(), self._depth.copy()
+
+    def stream_into(self, sink: FrameSink) -> None:
+        """From the next capture on, keep each frame for ``deliver`` into ``sink``."""
+        self._send(_STREAM + pickle.dumps(sink))
+
+    def deliver(self, render_number: int, sequence: int) -> None:
+        """Write the kept frame of render ``render_number`` into the sink as frame
+        ``sequence``; frames kept from earlier renders were never delivered (captured
+        before a reset) and are dropped."""
+        self._send(_DELIVER + _DELIVERY.pack(render_number, sequence))
+
+    def drop(self) -> None:
+        """Drop the kept frames (a reset: they show the world before it)."""
+        self._send(_DROP)
+
+    def _send(self, message: bytes) -> None:
+        try:
+            self._request.send_bytes(message)
+        except OSError:
+            pass  # the worker is gone: ``alive`` says so
 
     @property
     def alive(self) -> bool:
         return self._process.is_alive()
+
+    def wait_exit(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` [s] (outside the interpreter lock) for the worker to
+        end; True if it has."""
+        return bool(wait([self._process.sentinel], timeout_s))
 
     def close(self) -> None:
         try:
@@ -208,6 +256,20 @@ class RenderWorker:
         for shm in (self._state_shm, self._color_shm, self._depth_shm):
             shm.close()
             shm.unlink()
+
+
+#: A frame rendered for delivery: its render number, capture time [s], colour and depth.
+Kept = tuple[int, float, NDArray[np.uint8], NDArray[np.uint16]]
+
+
+def _deliver(kept: deque[Kept], number: int, sequence: int, write: FrameWriter) -> None:
+    """Write the kept frame of render ``number``. Earlier ones were never delivered
+    (captured before a reset) and go; a later one stays (``number`` was rendered before the
+    sink came, and is not kept)."""
+    while kept and kept[0][0] <= number:
+        rendered, captured, color, depth = kept.popleft()
+        if rendered == number:
+            write(captured, sequence, color, depth)
 
 
 def _exit_without(parent_pid: int) -> None:
@@ -243,6 +305,8 @@ def _worker_main(
     renderer = FrameRenderer(model, config)
     threading.Thread(target=_exit_without, args=(parent_pid,), daemon=True).start()
     ready.set()
+    write: FrameWriter | None = None  # streaming into a sink
+    kept: deque[Kept] = deque(maxlen=KEPT_FRAMES)
     try:
         while True:
             # Polled rather than prctl(PR_SET_PDEATHSIG): that fires when the forking *thread*
@@ -252,15 +316,29 @@ def _worker_main(
                 if os.getppid() != parent_pid:
                     break
                 continue
-            if wake.recv_bytes() == _STOP or os.getppid() != parent_pid:
+            message = wake.recv_bytes()
+            kind = message[:1]
+            if kind == _STOP or os.getppid() != parent_pid:
                 break
-            qpos = state[1 : 1 + nq]
-            mocap_pos = state[1 + nq : 1 + nq + 3 * nm].reshape(nm, 3)
-            mocap_quat_wxyz = state[1 + nq + 3 * nm :].reshape(nm, 4)
-            color, depth = renderer.render(qpos, mocap_pos, mocap_quat_wxyz)
-            color_out[:] = color
-            depth_out[:] = depth
-            done.send_bytes(_RENDER)
+            if kind == _STREAM:
+                write = pickle.loads(message[1:])()
+            elif kind == _DROP:
+                kept.clear()
+            elif kind == _DELIVER and write is not None:
+                number, sequence = _DELIVERY.unpack(message[1:])
+                _deliver(kept, number, sequence, write)
+            elif kind == _RENDER:
+                (number,) = _NUMBER.unpack(message[1:])
+                qpos = state[1 : 1 + nq]
+                mocap_pos = state[1 + nq : 1 + nq + 3 * nm].reshape(nm, 3)
+                mocap_quat_wxyz = state[1 + nq + 3 * nm :].reshape(nm, 4)
+                color, depth = renderer.render(qpos, mocap_pos, mocap_quat_wxyz)
+                if write is None:
+                    color_out[:] = color
+                    depth_out[:] = depth
+                else:
+                    kept.append((number, float(state[0]), color, depth))
+                done.send_bytes(_RENDER)
     finally:
         renderer.close()
         del state, color_out, depth_out

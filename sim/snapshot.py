@@ -52,12 +52,12 @@ class SceneSnapshots:
             if not worker.request(now, qpos, mocap_pos, mocap_quat):
                 raise OSError("the scene camera's renderer is gone")
             deadline = time.monotonic() + RENDER_TIMEOUT_S
-            while (done := worker.poll()) is None:
+            while worker.poll() is None:
                 if time.monotonic() > deadline or not worker.alive:
                     self.close()
                     raise OSError(f"the scene camera rendered nothing in {RENDER_TIMEOUT_S} s")
                 time.sleep(0.002)
-            return now, done[1]
+            return now, worker.frame()[0]
 
     def _worker_for(self, model: mujoco.MjModel, width: int, height: int) -> RenderWorker:
         worker = self._worker

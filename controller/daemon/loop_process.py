@@ -62,6 +62,7 @@ from controller.daemon.skills.base import SkillSpecError
 from controller.daemon.skills.registry import SkillPlan
 from controller.daemon.timing import SKILL_PERIOD_MS, DeviceClockSlots
 from controller.ipc import records
+from controller.ipc.frame_sink import RingFrameSink
 from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
 from controller.ipc.ring import RecordRing, RingReader
 from drivers.arm import ArmState
@@ -391,10 +392,11 @@ class OffLoop:
 
 @dataclass(frozen=True)
 class StartCamera(OffLoop):
-    """Connect the camera (the sim's starts its renderer: a second or two) and stream its
-    frames into the ring ``ring`` (made by the I/O process for ``Hello.camera``'s size).
-    Returns once it streams, "" then, or why it did not start; later failures come as
-    events."""
+    """Connect the camera (one that renders starts its renderer: a second or two) and stream
+    its frames into the ring ``ring`` (made by the I/O process for ``Hello.camera``'s size):
+    written there by the camera's own process where it has one (``RgbdCamera.stream_into``),
+    else read here and written by a relay thread. Returns once it streams, "" then, or why
+    it did not start; later failures come as events."""
 
     ring: str
 
@@ -407,9 +409,14 @@ class StartCamera(OffLoop):
         except (DriverError, OSError) as exc:
             return str(exc)
         i = camera.intrinsics
-        ring = RecordRing.attach(self.ring, records.frame_dtype(i.height, i.width))
+        pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
+        sink = RingFrameSink(self.ring, i.height, i.width, pose)
+        streams = camera.stream_into(sink)
         host.relay = threading.Thread(
-            target=_relay_camera, args=(host, camera, ring), name="camera-relay", daemon=True
+            target=_watch_stream if streams else _relay_camera,
+            args=(host, camera) if streams else (host, camera, sink),
+            name="camera-relay",
+            daemon=True,
         )
         host.relay.start()
         return ""
@@ -514,26 +521,37 @@ class RingGripper:
         self._ring.write(r)
 
 
-def _relay_camera(host: LoopHost, camera: RgbdCamera, ring: RecordRing) -> None:
-    """Frames from the connected camera into the ring, each copied once, in place. The
-    thread waits in ``camera.read`` (outside the interpreter lock) between frames."""
+def _relay_camera(host: LoopHost, camera: RgbdCamera, sink: RingFrameSink) -> None:
+    """Frames from the connected camera into the ring. The thread waits in ``camera.read``
+    (outside the interpreter lock) between frames."""
     helper_priority()
-    pose = camera.flange_to_camera.copy()
+    write = sink()
     while not host.stopping.is_set():
         try:
             frame = camera.read(timeout_s=1.0)
         except DeviceTimeoutError:
             continue  # a slow renderer, or the arm on its brakes
         except DriverError as exc:
-            if not host.stopping.is_set():
-                host.events.publish(Kind.INFO, "camera", f"camera stopped: {exc}")
+            _camera_stopped(host, exc)
             return
-        with ring.writing() as slot:
-            slot["time_s"] = frame.time_s
-            slot["sequence"] = frame.sequence
-            slot["color"] = frame.color
-            slot["depth"] = frame.depth
-            slot["flange_to_camera"] = pose
+        write(frame.time_s, frame.sequence, frame.color, frame.depth)
+
+
+def _watch_stream(host: LoopHost, camera: RgbdCamera) -> None:
+    """Says when a camera streaming from its own process dies. The thread waits outside the
+    interpreter lock, looking once a second."""
+    helper_priority()
+    while not host.stopping.is_set():
+        try:
+            camera.wait_stream(timeout_s=1.0)
+        except DriverError as exc:
+            _camera_stopped(host, exc)
+            return
+
+
+def _camera_stopped(host: LoopHost, exc: DriverError) -> None:
+    if not host.stopping.is_set():  # not the camera closed at the end
+        host.events.publish(Kind.INFO, "camera", f"camera stopped: {exc}")
 
 
 # -- the process ---------------------------------------------------------------------------------

@@ -8,6 +8,10 @@ In fast pace, where sim time runs as fast as the host lets it, the capture waits
 renderer instead: how many frames a run holds would otherwise depend on the host's speed
 (and on whether the loop shares its interpreter), and a seeded run would not hold the same
 frames every time.
+
+Streaming into a sink (``stream_into``), the render process keeps the pixels and writes each
+frame into the sink when it is delivered: the physics side only posts captures and says
+which frame is due, a few bytes on a pipe, so no frame passes through its interpreter.
 """
 
 from __future__ import annotations
@@ -21,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from drivers.camera import D435I_640X480, CameraIntrinsics, RgbdCamera, RgbdFrame
-from drivers.errors import DeviceConnectionError, DeviceTimeoutError
+from drivers.camera import D435I_640X480, CameraIntrinsics, FrameSink, RgbdCamera, RgbdFrame
+from drivers.errors import DeviceConnectionError, DeviceTimeoutError, DriverError
 from sim.appearance.look import CameraNoise
 from sim.backends._world_device import WorldAttachment
 from sim.render import RenderConfig, RenderWorker
@@ -32,6 +36,11 @@ from sim.world import Pace
 
 #: How long a fast-paced capture waits for the renderer's previous frame [s of wall time].
 RENDER_WAIT_S = 2.0
+#: How often ``wait_stream`` looks again while the renderer restarts on a new model [s].
+RESTART_CHECK_S = 0.1
+#: A finished capture waiting for delivery: its time [s], its render's number, and its
+#: colour and depth unless the renderer keeps them (streaming into a sink).
+Pending = tuple[float, int, tuple[NDArray[np.uint8], NDArray[np.uint16]] | None]
 
 
 class SimCamera(RgbdCamera):
@@ -63,7 +72,8 @@ class SimCamera(RgbdCamera):
         self._rate_hz = float(rate_hz)
         self._latency_s = float(latency_s)
         self._frame: RgbdFrame | None = None
-        self._pending: deque[tuple[float, NDArray[np.uint8], NDArray[np.uint16]]] = deque()
+        self._pending: deque[Pending] = deque()
+        self._sink: FrameSink | None = None
         self._new_frame = threading.Condition()
         self._sequence = 0
         self._restarting = False
@@ -103,6 +113,8 @@ class SimCamera(RgbdCamera):
     def _on_reset(self, reloaded: bool) -> None:
         self._pending.clear()
         self._next_capture = float(self._world.data.time)
+        if self._sink is not None and not reloaded:
+            self._worker.drop()
         if reloaded:  # the renderer holds a copy of the old model
             self._restarting = True  # a renderer closed on purpose has not died
             try:
@@ -130,13 +142,33 @@ class SimCamera(RgbdCamera):
             self._worker = RenderWorker(world.model, config)
         except OSError as exc:
             raise DeviceConnectionError(f"sim camera could not start its renderer: {exc}") from exc
+        if self._sink is not None:
+            self._worker.stream_into(self._sink)
         self._next_capture = float(world.data.time)
 
     def _close(self) -> None:
         self._world.remove_reset_listener(self._on_reset)
         self._world.remove_step_hook(self._tick)
         self._worker.close()
+        self._sink = None
         self._attachment.release()
+
+    def _stream_into(self, sink: FrameSink) -> bool:
+        with self._world.lock:  # not between a tick's poll and its delivery
+            self._sink = sink
+            self._worker.stream_into(sink)
+        return True
+
+    def _wait_stream(self, timeout_s: float) -> None:
+        if self._sink is None:
+            raise DriverError("the sim camera streams into no sink")
+        worker = self._worker
+        if not worker.wait_exit(timeout_s):
+            return
+        if self._restarting or self._worker is not worker:  # replaced on a new model
+            time.sleep(min(timeout_s, RESTART_CHECK_S))
+        else:
+            raise DeviceConnectionError("the sim camera's renderer died")
 
     def _tick(self) -> None:
         """Step hook: capture on schedule, collect finished renders, deliver on time."""
@@ -144,23 +176,30 @@ class SimCamera(RgbdCamera):
         now = float(d.time)
         capture = now + 1e-9 >= self._next_capture
         wait_s = RENDER_WAIT_S if capture and self._world.pace is Pace.FAST else 0.0
-        done = self._worker.poll(wait_s)
+        captured = self._worker.poll(wait_s)
         # A frame captured after now was posted before a reset, in the old world: delivered,
         # it would hold every later frame back until the new clock caught up with it.
-        if done is not None and done[0] <= now + 1e-9:
-            self._pending.append(done)
+        if captured is not None and captured <= now + 1e-9:
+            pixels = None if self._sink is not None else self._worker.frame()
+            self._pending.append((captured, self._worker.render_number, pixels))
         if self._pending and self._pending[0][0] + self._latency_s <= now + 1e-9:
-            captured, color, depth = self._pending.popleft()
+            captured, number, pixels = self._pending.popleft()
             self._sequence += 1
-            with self._new_frame:
-                self._frame = RgbdFrame(captured, self._sequence, color, depth, self._intrinsics)
-                self._new_frame.notify_all()
+            if pixels is None:
+                self._worker.deliver(number, self._sequence)
+            else:
+                with self._new_frame:
+                    frame = RgbdFrame(captured, self._sequence, *pixels, self._intrinsics)
+                    self._frame = frame
+                    self._new_frame.notify_all()
         if capture:
             self._next_capture += 1.0 / self._rate_hz
             if not self._worker.request(now, d.qpos, d.mocap_pos, d.mocap_quat):
                 self.dropped_frames += 1
 
     def _read(self, timeout_s: float) -> RgbdFrame:
+        if self._sink is not None:
+            raise DriverError("the sim camera streams into a sink: its frames are there")
         deadline = time.perf_counter() + timeout_s
         last = self._frame.sequence if self._frame is not None else 0
         with self._new_frame:

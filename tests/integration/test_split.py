@@ -203,7 +203,7 @@ def _gripper(data: bytes, received_ns: int) -> pb.GripperState:
     return pb.GripperState.FromString(data)
 
 
-def test_the_camera_streams_from_the_loop_process_relay(client: TetherClient) -> None:
+def test_the_camera_streams_from_its_renderer_through_the_frame_ring(client: TetherClient) -> None:
     key = f"{client.keys.prefix}/camera/wrist/color"
     with Stream(client.session, key, lambda data, ns: RawImage.FromString(data), 20) as frames:
         wait_for(lambda: len(frames.drain()) >= 1, 10.0, "a first frame")
@@ -212,6 +212,24 @@ def test_the_camera_streams_from_the_loop_process_relay(client: TetherClient) ->
     assert 3 <= len(got) <= 7  # 5 Hz
     assert (got[-1].width, got[-1].height, got[-1].encoding) == (320, 240, "rgb8")
     assert client.info().camera_started
+
+
+def test_a_camera_without_a_process_of_its_own_streams_through_the_relay() -> None:
+    # The mock camera makes its frames in the loop process: a relay thread writes them.
+    daemon = DaemonProcess(["--backend", "mock", "--processes", "split"]).start()
+    try:
+        with TetherClient(transport=daemon.transport, name="relay") as client:
+            key = f"{client.keys.prefix}/camera/wrist/depth"
+            with Stream(client.session, key, lambda d, ns: RawImage.FromString(d), 8) as frames:
+                wait_for(lambda: len(frames.drain()) >= 1, 10.0, "a first frame")
+                time.sleep(0.5)
+                got = frames.drain()
+            assert len(got) >= 5  # 30 Hz
+            depth = np.frombuffer(got[-1].data, np.uint16)
+            assert depth.size == got[-1].width * got[-1].height and (depth == 500).all()
+            assert client.info().camera_started  # the mock's wall is 0.5 m away
+    finally:
+        daemon.stop()
 
 
 def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> None:
