@@ -10,7 +10,7 @@ from __future__ import annotations
 from abc import abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,6 +100,11 @@ class FrameSink(Protocol):
 
 class RgbdCamera(Device):
     """A streaming RGB-D camera. Backends implement the ``_``-prefixed hooks."""
+
+    #: Whether the driver can be built again from its ``DeviceConfig`` in a process of its
+    #: own (``drivers.camera_process``): a real camera's can; one that makes its frames from
+    #: the holding process' own state cannot.
+    portable: ClassVar[bool] = True
 
     @property
     @abstractmethod

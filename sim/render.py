@@ -16,9 +16,7 @@ lock the other side may hold, so a renderer that stalls (stopped, swapped out, s
 driver) would stall the physics step that posts to it, and with it the 1 kHz loop. A pipe
 write of a few bytes to an idle reader never blocks, and the physics side only polls.
 
-The worker exits when its parent does, however the parent ends: a SIGKILLed daemon would
-otherwise leave it waiting for requests forever, and with it multiprocessing's resource
-tracker (which exits, unlinking the shared memory, once no process holds its pipe).
+The worker exits when its parent does, however the parent ends (``drivers.child_process``).
 """
 
 from __future__ import annotations
@@ -27,8 +25,6 @@ import multiprocessing as mp
 import os
 import pickle
 import struct
-import threading
-import time
 from collections import deque
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
@@ -40,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.camera import FrameSink, FrameWriter
+from drivers.child_process import PARENT_CHECK_S, exit_with_parent, orphaned
 
 #: RealSense D435 depth noise model: sigma_z = z² · subpixel / (focal · baseline).
 D435_BASELINE_M = 0.050
@@ -49,8 +46,6 @@ D435_MIN_Z_M = 0.105
 D435_MAX_Z_M = 10.0
 COLOR_NOISE_STD = 2.0  # [intensity levels]
 STARTUP_TIMEOUT_S = 60.0
-#: How often an idle worker checks that its parent still lives [s].
-PARENT_CHECK_S = 0.25
 _RENDER, _STOP = b"r", b"s"
 #: Streaming: the sink (pickled) follows; a delivered frame's render number and sequence
 #: follow; drop the frames kept. A render request carries its number.
@@ -272,14 +267,6 @@ def _deliver(kept: deque[Kept], number: int, sequence: int, write: FrameWriter) 
             write(captured, sequence, color, depth)
 
 
-def _exit_without(parent_pid: int) -> None:
-    """Leave at once when the parent is gone, wherever the worker's main thread is: a parent
-    killed while it held one of the shared events' locks leaves the worker blocked in it."""
-    while os.getppid() == parent_pid:
-        time.sleep(PARENT_CHECK_S)
-    os._exit(0)
-
-
 def _worker_main(
     model: mujoco.MjModel,
     config: RenderConfig,
@@ -303,22 +290,19 @@ def _worker_main(
     color_out = np.ndarray((h, w, 3), np.uint8, color_shm.buf)
     depth_out = np.ndarray((h, w), np.uint16, depth_shm.buf)
     renderer = FrameRenderer(model, config)
-    threading.Thread(target=_exit_without, args=(parent_pid,), daemon=True).start()
+    exit_with_parent(parent_pid)
     ready.set()
     write: FrameWriter | None = None  # streaming into a sink
     kept: deque[Kept] = deque(maxlen=KEPT_FRAMES)
     try:
         while True:
-            # Polled rather than prctl(PR_SET_PDEATHSIG): that fires when the forking *thread*
-            # ends, and the worker is started by the camera thread, or by the loop thread on
-            # a scene reload. An orphan is re-parented, so its parent id changes.
             if not wake.poll(PARENT_CHECK_S):
-                if os.getppid() != parent_pid:
+                if orphaned(parent_pid):
                     break
                 continue
             message = wake.recv_bytes()
             kind = message[:1]
-            if kind == _STOP or os.getppid() != parent_pid:
+            if kind == _STOP or orphaned(parent_pid):
                 break
             if kind == _STREAM:
                 write = pickle.loads(message[1:])()

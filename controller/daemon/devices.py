@@ -18,7 +18,7 @@ from typing import Any
 from controller.daemon.plugins import DaemonPlugin
 from drivers.arm import Arm
 from drivers.camera import RgbdCamera
-from drivers.config import ConfigError, parse_hardware_config
+from drivers.config import ConfigError, DeviceConfig, parse_hardware_config
 from drivers.device import Device
 from drivers.force_torque import ForceTorqueSensor
 from drivers.gripper import Gripper
@@ -82,6 +82,8 @@ class Devices:
     camera: RgbdCamera | None = None
     backends: dict[str, str] = field(default_factory=dict)
     robot: str | None = None  # from robot.toml, if one was given
+    #: What the camera was built from, to build it again in a process of its own.
+    camera_config: DeviceConfig | None = None
 
     def close(self) -> None:
         for device in (self.camera, self.force_torque, self.gripper, self.arm):
@@ -94,11 +96,12 @@ class Devices:
 
 def _construct(
     choice: DeviceChoice, robot: str, plugin: DaemonPlugin
-) -> tuple[dict[str, Device], str | None]:
+) -> tuple[dict[str, Device], dict[str, DeviceConfig], str | None]:
     if choice.hardware_config is not None:
         return _from_hardware_config(choice.hardware_config, choice.camera)
     options = plugin.check_options(choice.options)
     made: dict[str, Device] = {}
+    configs: dict[str, DeviceConfig] = {}
     for kind in KINDS:
         if kind == "camera" and not choice.camera:
             continue
@@ -109,11 +112,15 @@ def _construct(
                     f"available: {', '.join(sorted(backends('arm')))}"
                 )
             continue
-        made[kind] = create(kind, choice.backend, **plugin.device_options(kind, options, robot))
-    return made, None
+        params = plugin.device_options(kind, options, robot)
+        made[kind] = create(kind, choice.backend, **params)
+        configs[kind] = DeviceConfig(kind, choice.backend, params)
+    return made, configs, None
 
 
-def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], str | None]:
+def _from_hardware_config(
+    path: Path, camera: bool
+) -> tuple[dict[str, Device], dict[str, DeviceConfig], str | None]:
     """The devices of a daemon file's device tables (a robot.toml, ``drivers.config``)."""
     try:
         config = parse_hardware_config(hardware_tables(path), str(path))
@@ -125,13 +132,13 @@ def _from_hardware_config(path: Path, camera: bool) -> tuple[dict[str, Device], 
             made[kind] = config.create(kind)
     if "arm" not in made:
         raise ValueError(f"--config: {path} configures no [arm]")
-    return made, str(config.robot)
+    return made, dict(config.devices), str(config.robot)
 
 
 def open_devices(choice: DeviceChoice, robot: str, plugin: DaemonPlugin | None = None) -> Devices:
     """Construct and connect the devices (the camera is left for its thread). Raises
     ValueError for a bad choice and DriverError if a device fails to connect."""
-    made, configured_robot = _construct(choice, robot, plugin or DaemonPlugin())
+    made, configs, configured_robot = _construct(choice, robot, plugin or DaemonPlugin())
     opened: list[Device] = []
     try:
         for kind in ("arm", "gripper", "force_torque"):
@@ -151,4 +158,5 @@ def open_devices(choice: DeviceChoice, robot: str, plugin: DaemonPlugin | None =
         camera=made.get("camera"),  # type: ignore[arg-type]
         backends={kind: device.backend for kind, device in made.items()},
         robot=configured_robot,
+        camera_config=configs.get("camera"),
     )

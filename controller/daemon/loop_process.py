@@ -67,7 +67,8 @@ from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
 from controller.ipc.ring import RecordRing, RingReader
 from drivers.arm import ArmState
 from drivers.camera import CameraIntrinsics, RgbdCamera
-from drivers.errors import DeviceTimeoutError, DriverError
+from drivers.camera_process import ProcessCamera
+from drivers.errors import DriverError
 from drivers.force_torque import WrenchSample
 from drivers.gripper import GripperLimits, GripperState
 
@@ -371,11 +372,10 @@ class LoopHost:
     ) -> None:
         self.loop = loop
         self.devices = devices
-        self.camera = devices.camera
         self.plugin = plugin
         self.gripper = gripper
         self.events = events
-        self.relay: threading.Thread | None = None
+        self.camera_watch: threading.Thread | None = None
         self.stopping = threading.Event()
 
 
@@ -392,33 +392,35 @@ class OffLoop:
 
 @dataclass(frozen=True)
 class StartCamera(OffLoop):
-    """Connect the camera (one that renders starts its renderer: a second or two) and stream
-    its frames into the ring ``ring`` (made by the I/O process for ``Hello.camera``'s size):
-    written there by the camera's own process where it has one (``RgbdCamera.stream_into``),
-    else read here and written by a relay thread. Returns once it streams, "" then, or why
-    it did not start; later failures come as events."""
+    """Connect the camera and have its own process stream its frames into the ring ``ring``
+    (made by the I/O process for ``Hello.camera``'s size), so that no frame passes through
+    this process: a camera that can be built anywhere is built again in a process of its
+    own (``drivers.camera_process``); one made from this process' state makes its frames
+    in a process of its own already (one that renders starts its renderer: a second or
+    two). Returns once it streams, "" then, or why it did not start; later failures come as
+    events."""
 
     ring: str
 
     def run(self, host: LoopHost) -> str:
-        camera = host.camera
-        if camera is None or host.relay is not None:
+        camera, config = host.devices.camera, host.devices.camera_config
+        if camera is None or host.camera_watch is not None:
             return "the loop process has no camera to stream"
+        if camera.portable and config is not None:
+            camera = host.devices.camera = ProcessCamera(config)
         try:
             camera.connect()
         except (DriverError, OSError) as exc:
             return str(exc)
         i = camera.intrinsics
         pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
-        sink = RingFrameSink(self.ring, i.height, i.width, pose)
-        streams = camera.stream_into(sink)
-        host.relay = threading.Thread(
-            target=_watch_stream if streams else _relay_camera,
-            args=(host, camera) if streams else (host, camera, sink),
-            name="camera-relay",
-            daemon=True,
+        if not camera.stream_into(RingFrameSink(self.ring, i.height, i.width, pose)):
+            camera.close()
+            return f"the {camera.backend} camera cannot stream from a process of its own"
+        host.camera_watch = threading.Thread(
+            target=_watch_stream, args=(host, camera), name="camera-watch", daemon=True
         )
-        host.relay.start()
+        host.camera_watch.start()
         return ""
 
 
@@ -521,25 +523,9 @@ class RingGripper:
         self._ring.write(r)
 
 
-def _relay_camera(host: LoopHost, camera: RgbdCamera, sink: RingFrameSink) -> None:
-    """Frames from the connected camera into the ring. The thread waits in ``camera.read``
-    (outside the interpreter lock) between frames."""
-    helper_priority()
-    write = sink()
-    while not host.stopping.is_set():
-        try:
-            frame = camera.read(timeout_s=1.0)
-        except DeviceTimeoutError:
-            continue  # a slow renderer, or the arm on its brakes
-        except DriverError as exc:
-            _camera_stopped(host, exc)
-            return
-        write(frame.time_s, frame.sequence, frame.color, frame.depth)
-
-
 def _watch_stream(host: LoopHost, camera: RgbdCamera) -> None:
-    """Says when a camera streaming from its own process dies. The thread waits outside the
-    interpreter lock, looking once a second."""
+    """Says when the camera's process dies. The thread waits outside the interpreter lock,
+    looking once a second."""
     helper_priority()
     while not host.stopping.is_set():
         try:
@@ -811,7 +797,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         raise
     finally:
         if host is not None:
-            host.stopping.set()  # the camera relay ends once its camera is closed
+            host.stopping.set()  # the camera's watch ends once its camera is closed
             if host.gripper is not None:
                 host.gripper.close()
         if devices is not None:

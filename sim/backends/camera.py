@@ -51,6 +51,8 @@ class SimCamera(RgbdCamera):
     latency_s: Exposure-to-delivery delay [s] in sim time.
     """
 
+    portable = False  # it renders its world, which lives in the process holding it
+
     def __init__(
         self,
         world: str = "default",

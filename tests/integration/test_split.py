@@ -214,11 +214,14 @@ def test_the_camera_streams_from_its_renderer_through_the_frame_ring(client: Tet
     assert client.info().camera_started
 
 
-def test_a_camera_without_a_process_of_its_own_streams_through_the_relay() -> None:
-    # The mock camera makes its frames in the loop process: a relay thread writes them.
-    daemon = DaemonProcess(["--backend", "mock", "--processes", "split"]).start()
+MOCK_SPLIT_ARGS = ["--backend", "mock", "--processes", "split"]
+
+
+def test_a_real_kind_of_camera_streams_from_a_process_of_its_own() -> None:
+    # The mock camera, as a RealSense would be, is built again in a capture process.
+    daemon = DaemonProcess(MOCK_SPLIT_ARGS).start()
     try:
-        with TetherClient(transport=daemon.transport, name="relay") as client:
+        with TetherClient(transport=daemon.transport, name="capture") as client:
             key = f"{client.keys.prefix}/camera/wrist/depth"
             with Stream(client.session, key, lambda d, ns: RawImage.FromString(d), 8) as frames:
                 wait_for(lambda: len(frames.drain()) >= 1, 10.0, "a first frame")
@@ -228,8 +231,37 @@ def test_a_camera_without_a_process_of_its_own_streams_through_the_relay() -> No
             depth = np.frombuffer(got[-1].data, np.uint16)
             assert depth.size == got[-1].width * got[-1].height and (depth == 500).all()
             assert client.info().camera_started  # the mock's wall is 0.5 m away
+            capture = [c for c in children(loop_process(daemon)[0]) if _capture(c[0])]
+            assert len(capture) == 1, "one capture process, the loop process' child"
     finally:
         daemon.stop()
+
+
+def test_killing_the_camera_process_is_reported_and_the_arm_holds_on() -> None:
+    daemon = DaemonProcess(MOCK_SPLIT_ARGS).start()
+    try:
+        with TetherClient(transport=daemon.transport, name="kill-capture") as client:
+            loop = loop_process(daemon)
+            key = f"{client.keys.prefix}/camera/wrist/color"
+            with Stream(client.session, key, lambda data, ns: data, 4) as frames:
+                wait_for(lambda: len(frames.drain()) >= 1, 30.0, "the camera streaming")
+            capture = next(c for c in children(loop[0]) if _capture(c[0]))
+            with client.events() as events:
+                os.kill(capture[0], signal.SIGKILL)
+                event = wait_event(events, lambda e: e.source == "camera", timeout_s=10.0)
+            assert "camera stopped" in event.message and "SIGKILL" in event.message
+            before = client.state()
+            time.sleep(0.5)
+            after = client.state()
+            assert after.mode == "hold" and after.time_s > before.time_s  # it ticks on
+            assert alive(loop)
+    finally:
+        daemon.stop()
+
+
+def _capture(pid: int) -> bool:
+    """Whether ``pid`` is a camera's capture process (a spawned one: not the loop's)."""
+    return "spawn_main" in _cmdline(pid)
 
 
 def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> None:
