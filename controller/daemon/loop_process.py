@@ -137,7 +137,7 @@ class Hello:
     recording_metadata: dict[str, str]
     realtime_priority: int
     wire_modules: list[str]
-    camera: CameraIntrinsics | None = None  # the camera the relay can stream (``StartCamera``)
+    camera: CameraIntrinsics | None = None  # the camera that can stream (``StartCamera``)
     camera_rate_hz: float = 0.0
     gripper_limits: GripperLimits | None = None  # None: no gripper
 

@@ -609,16 +609,16 @@ class LoopProcess:
 
 
 class RingCamera(RgbdCamera):
-    """The loop process' camera as this process sees it: frames from the ring its camera
-    relay fills (``loop_process.StartCamera``). ``connect`` asks the relay to start; the
-    pose on the flange is known with the first frame.
+    """The loop process' camera as this process sees it: frames from the ring the camera's
+    own process fills (``loop_process.StartCamera``). ``connect`` asks the loop process to
+    start it; the pose on the flange is known with the first frame.
 
     Args:
         loop: The loop process.
         intrinsics, rate_hz: The camera's, from ``Hello``.
     """
 
-    backend = "loop-relay"
+    backend = "frame-ring"
     #: How often ``read`` looks for a new frame [s]: a few ms on a 15–30 Hz stream.
     POLL_S = 0.002
 

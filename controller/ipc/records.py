@@ -8,8 +8,8 @@
 - ``GRIPPER``: each state the gripper's poller reads (``gripper``).
 - ``COMMAND``: a streamed command decoded and checked by the I/O process (``cmd/twist``,
   ``cmd/stop``; one ring each), read by the loop.
-- ``frame_dtype(h, w)``: an RGB-D frame, from the camera relay of the loop process to the
-  camera publisher of the I/O process.
+- ``frame_dtype(h, w)``: an RGB-D frame, from the camera's own process (a child of the
+  loop process) to the camera publisher of the I/O process.
 
 Strings are UTF-8 in fixed byte fields, cut at a character boundary where too long.
 """
