@@ -30,6 +30,19 @@ from sim.scenes import Scene, load_scene
 from sim.state_copy import carry_state
 
 StepHook = Callable[[], None]
+#: A real-time step's wait for the wall clock [s]: the last ``SPIN_S`` of it spun, the rest
+#: slept. A normal thread spins it whole (1 ms ticks: sleep wakes late on a shared VM), and
+#: yields the core to any thread that can run meanwhile. A SCHED_FIFO thread sleeps all but
+#: its last 0.3 ms: spinning, it starves the normal tasks on its core (at SCHED_FIFO a yield
+#: gives way to none of them), and the kernel then takes the core from it for them at once
+#: (Linux's deadline server for normal tasks, 50 ms a second since 6.12). With the camera
+#: rendering on the CPU, a spinning SCHED_FIFO loop was late 0.015-0.020 of its ticks with
+#: stalls of 4-6 ms, and with two busy processes beside it stalls of 53 ms; sleeping, 0 in
+#: every run (docs/architecture.md, "What the split measures").
+SPIN_S, FIFO_SPIN_S = 0.0015, 0.0003
+#: The shortest sleep worth taking before the spin [s].
+MIN_SLEEP_S = 0.00005
+REAL_TIME_POLICIES = (os.SCHED_FIFO, os.SCHED_RR)
 #: Called under the world lock after a reset; ``True`` when the model itself was rebuilt.
 ResetListener = Callable[[bool], None]
 
@@ -231,8 +244,10 @@ class SimWorld:
         if now - target > 0.05:  # fell far behind (a debugger, a stall): resynchronise
             self._sync_wall_clock()
             return
-        if target - now > 0.002:  # sleep wakes up late on a shared VM: spin the last ms
-            time.sleep(target - now - 0.0015)
+        policy = os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK
+        spin_s = FIFO_SPIN_S if policy in REAL_TIME_POLICIES else SPIN_S
+        if target - now > spin_s + MIN_SLEEP_S:
+            time.sleep(target - now - spin_s)
         while time.perf_counter() < target:
             # Spin, but give the core (and the interpreter lock) to any thread that can run:
             # a normal thread's spin otherwise takes it from the daemon's own publishers.
