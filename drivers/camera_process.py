@@ -102,13 +102,13 @@ class ProcessCamera(RgbdCamera):
         assert self._conn is not None
         if not wait([self._process.sentinel, self._conn], timeout_s):
             return
-        reason = f"the camera's process ended ({self._ending()})"
         try:
-            if self._conn.poll():
-                reason = str(self._conn.recv()[1])  # ("stopped", why)
+            said = self._conn.recv() if self._conn.poll() else None  # ("stopped", why)
         except (EOFError, OSError):
-            pass  # it ended without a word: killed
-        raise DeviceConnectionError(reason)
+            said = None  # it ended without a word: killed
+        if said is not None:
+            raise DeviceConnectionError(str(said[1]))
+        raise DeviceConnectionError(f"the camera's process ended ({self._ending()})")
 
     def _ending(self) -> str:
         """How the process ended, once it has."""

@@ -412,9 +412,7 @@ class StartCamera(OffLoop):
             camera.connect()
         except (DriverError, OSError) as exc:
             return str(exc)
-        i = camera.intrinsics
-        pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
-        if not camera.stream_into(RingFrameSink(self.ring, i.height, i.width, pose)):
+        if not camera.stream_into(RingFrameSink.for_camera(self.ring, camera)):
             camera.close()
             return f"the {camera.backend} camera cannot stream from a process of its own"
         host.camera_watch = threading.Thread(

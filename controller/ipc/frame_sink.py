@@ -2,8 +2,7 @@
 
 A ``drivers.camera.FrameSink``: picklable, so that a camera making its frames in a process
 of its own writes them there, straight into shared memory, and the pixels never pass
-through the loop process' interpreter (docs/architecture.md, "Processes"). A camera that
-makes them in the loop process is read there, and each frame written the same way.
+through the loop process' interpreter (docs/architecture.md, "Processes").
 """
 
 from __future__ import annotations
@@ -15,7 +14,7 @@ from numpy.typing import NDArray
 
 from controller.ipc import records
 from controller.ipc.ring import RecordRing
-from drivers.camera import FrameWriter
+from drivers.camera import FrameWriter, RgbdCamera
 
 
 @dataclass(frozen=True)
@@ -30,6 +29,13 @@ class RingFrameSink:
     height: int
     width: int
     flange_to_camera: tuple[float, ...]
+
+    @classmethod
+    def for_camera(cls, ring: str, camera: RgbdCamera) -> RingFrameSink:
+        """The sink of the connected ``camera``'s frames: its size and its pose now."""
+        i = camera.intrinsics
+        pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
+        return cls(ring, i.height, i.width, pose)
 
     def __call__(self) -> FrameWriter:
         ring = RecordRing.attach(self.ring, records.frame_dtype(self.height, self.width))

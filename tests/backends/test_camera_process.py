@@ -7,45 +7,31 @@ from __future__ import annotations
 import os
 import signal
 import time
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
-from controller.ipc import records
 from controller.ipc.frame_sink import RingFrameSink
 from controller.ipc.ring import RecordRing
 from drivers.camera_process import ProcessCamera
 from drivers.config import DeviceConfig
 from drivers.errors import DeviceConnectionError, DriverError
+from tests.frame_ring import H, W
 
-W, H = 64, 48
 MOCK = DeviceConfig("camera", "mock", {"width": W, "height": H, "wall_distance_m": 0.4})
 
 
-@pytest.fixture
-def ring() -> Iterator[RecordRing]:
-    ring = RecordRing.create(records.frame_dtype(H, W), 16)
-    yield ring
-    ring.close()
-    ring.unlink()
-
-
-def _sink(ring: RecordRing, camera: ProcessCamera) -> RingFrameSink:
-    pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
-    return RingFrameSink(ring.name, H, W, pose)
-
-
-def test_the_frames_of_a_camera_in_its_process_reach_the_sink(ring: RecordRing) -> None:
+def test_the_frames_of_a_camera_in_its_process_reach_the_sink(frame_ring: RecordRing) -> None:
+    ring = frame_ring
     with ProcessCamera(MOCK) as camera:
         assert (camera.intrinsics.width, camera.intrinsics.height, camera.rate_hz) == (W, H, 30)
-        assert camera.stream_into(_sink(ring, camera))
+        assert camera.stream_into(RingFrameSink.for_camera(ring.name, camera))
         with pytest.raises(DriverError, match="streams into a sink only"):
             camera.read(timeout_s=0.1)
         deadline = time.monotonic() + 10.0
         while ring.written < 5 and time.monotonic() < deadline:
             camera.wait_stream(timeout_s=0.1)  # alive: returns
-        out = np.zeros(16, ring.dtype)
+        out = np.zeros(ring.capacity, ring.dtype)
         got = out[: ring.reader(from_start=True).read(out).count]
     assert len(got) >= 5
     assert list(got["sequence"]) == list(range(1, len(got) + 1))  # none lost, in order
@@ -60,9 +46,10 @@ def test_a_camera_that_cannot_start_says_why() -> None:
     assert not camera.is_connected
 
 
-def test_a_killed_capture_process_is_named_with_how_it_ended(ring: RecordRing) -> None:
+def test_a_killed_capture_process_is_named_with_how_it_ended(frame_ring: RecordRing) -> None:
+    ring = frame_ring
     with ProcessCamera(MOCK) as camera:
-        camera.stream_into(_sink(ring, camera))
+        camera.stream_into(RingFrameSink.for_camera(ring.name, camera))
         pid = camera._process.pid
         os.kill(pid, signal.SIGKILL)
         with pytest.raises(DeviceConnectionError, match="killed by SIGKILL"):

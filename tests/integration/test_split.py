@@ -237,30 +237,9 @@ def test_a_real_kind_of_camera_streams_from_a_process_of_its_own() -> None:
         daemon.stop()
 
 
-def test_killing_the_camera_process_is_reported_and_the_arm_holds_on() -> None:
-    daemon = DaemonProcess(MOCK_SPLIT_ARGS).start()
-    try:
-        with TetherClient(transport=daemon.transport, name="kill-capture") as client:
-            loop = loop_process(daemon)
-            key = f"{client.keys.prefix}/camera/wrist/color"
-            with Stream(client.session, key, lambda data, ns: data, 4) as frames:
-                wait_for(lambda: len(frames.drain()) >= 1, 30.0, "the camera streaming")
-            capture = next(c for c in children(loop[0]) if _capture(c[0]))
-            with client.events() as events:
-                os.kill(capture[0], signal.SIGKILL)
-                event = wait_event(events, lambda e: e.source == "camera", timeout_s=10.0)
-            assert "camera stopped" in event.message and "SIGKILL" in event.message
-            before = client.state()
-            time.sleep(0.5)
-            after = client.state()
-            assert after.mode == "hold" and after.time_s > before.time_s  # it ticks on
-            assert alive(loop)
-    finally:
-        daemon.stop()
-
-
 def _capture(pid: int) -> bool:
-    """Whether ``pid`` is a camera's capture process (a spawned one: not the loop's)."""
+    """Whether ``pid`` is the camera's process, a renderer or a capture process (a spawned
+    one: not the loop's)."""
     return "spawn_main" in _cmdline(pid)
 
 
@@ -298,19 +277,29 @@ def test_killing_the_io_process_makes_the_loop_hold_end_control_and_exit() -> No
         daemon.stop()
 
 
-def test_killing_the_camera_renderer_is_reported_and_the_arm_holds_on() -> None:
-    daemon = DaemonProcess(SPLIT_ARGS).start()
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (SPLIT_ARGS, ["renderer died"]),  # the sim camera's renderer
+        (MOCK_SPLIT_ARGS, ["camera stopped", "SIGKILL"]),  # a capture process
+    ],
+    ids=["renderer", "capture"],
+)
+def test_killing_the_camera_s_process_is_reported_and_the_arm_holds_on(
+    args: list[str], said: list[str]
+) -> None:
+    daemon = DaemonProcess(args).start()
     try:
         with TetherClient(transport=daemon.transport, name="kill-camera") as client:
             loop = loop_process(daemon)
             key = f"{client.keys.prefix}/camera/wrist/color"
             with Stream(client.session, key, lambda data, ns: data, 4) as frames:
                 wait_for(lambda: len(frames.drain()) >= 1, 30.0, "the camera streaming")
-            renderer = next(c for c in children(loop[0]) if "spawn_main" in _cmdline(c[0]))
+            camera = next(c for c in children(loop[0]) if _capture(c[0]))
             with client.events() as events:
-                os.kill(renderer[0], signal.SIGKILL)
+                os.kill(camera[0], signal.SIGKILL)
                 event = wait_event(events, lambda e: e.source == "camera", timeout_s=10.0)
-            assert "renderer died" in event.message
+            assert all(words in event.message for words in said), event.message
             before = client.state()
             time.sleep(0.5)
             after = client.state()

@@ -8,21 +8,19 @@ from __future__ import annotations
 import os
 import signal
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import pytest
 
-from controller.ipc import records
 from controller.ipc.frame_sink import RingFrameSink
 from controller.ipc.ring import RecordRing
 from drivers.arm import ControlMode, TorqueCommand
 from drivers.errors import DeviceConnectionError, DriverError
 from sim.backends.arm import SimArm
 from sim.backends.camera import SimCamera
+from tests.frame_ring import H, W
 
-W, H = 64, 48
 STEPS = 400  # 0.4 s of sim time: 12 captures at 30 Hz
 RESET_AT_S, LATENCY_S = 0.2, 0.05  # the sim time of the reset; the camera's latency
 
@@ -34,8 +32,7 @@ def _run(world: str, steps: int, ring: RecordRing | None, reset_at: int | None =
     with SimArm(world=world, scene="latch_lock_1", pace="fast", seed=0) as arm:
         with SimCamera(world=world, width=W, height=H, rate_hz=30) as camera:
             if ring is not None:
-                pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
-                assert camera.stream_into(RingFrameSink(ring.name, H, W, pose))
+                assert camera.stream_into(RingFrameSink.for_camera(ring.name, camera))
                 with pytest.raises(DriverError, match="streams into a sink"):
                     camera.read(timeout_s=0.1)
             arm.start_control(ControlMode.TORQUE)
@@ -63,15 +60,8 @@ def _ring_frames(ring: RecordRing, count: int) -> np.ndarray:
     return out[: result.count]
 
 
-@pytest.fixture
-def ring() -> Iterator[RecordRing]:
-    ring = RecordRing.create(records.frame_dtype(H, W), 64)
-    yield ring
-    ring.close()
-    ring.unlink()
-
-
-def test_a_streamed_run_holds_the_frames_read_would_give(ring: RecordRing) -> None:
+def test_a_streamed_run_holds_the_frames_read_would_give(frame_ring: RecordRing) -> None:
+    ring = frame_ring
     read = _run("stream-read", STEPS, None)
     delivered = _run("stream-sink", STEPS, ring)
     streamed = _ring_frames(ring, delivered)
@@ -83,7 +73,8 @@ def test_a_streamed_run_holds_the_frames_read_would_give(ring: RecordRing) -> No
         assert np.array_equal(r["color"], color) and np.array_equal(r["depth"], depth)
 
 
-def test_no_frame_from_before_a_reset_is_streamed_after_it(ring: RecordRing) -> None:
+def test_no_frame_from_before_a_reset_is_streamed_after_it(frame_ring: RecordRing) -> None:
+    ring = frame_ring
     delivered = _run("stream-reset", STEPS, ring, reset_at=round(RESET_AT_S * 1000))
     streamed = _ring_frames(ring, delivered)
     times = [float(r["time_s"]) for r in streamed]
@@ -97,11 +88,11 @@ def test_no_frame_from_before_a_reset_is_streamed_after_it(ring: RecordRing) -> 
     assert before == sorted(before) and after == sorted(after), times
 
 
-def test_a_dead_renderer_is_told_by_wait_stream(ring: RecordRing) -> None:
+def test_a_dead_renderer_is_told_by_wait_stream(frame_ring: RecordRing) -> None:
+    ring = frame_ring
     with SimArm(world="stream-kill", scene="empty", pace="fast", seed=0):
         with SimCamera(world="stream-kill", width=W, height=H) as camera:
-            pose = tuple(float(x) for x in camera.flange_to_camera.ravel())
-            camera.stream_into(RingFrameSink(ring.name, H, W, pose))
+            camera.stream_into(RingFrameSink.for_camera(ring.name, camera))
             camera.wait_stream(timeout_s=0.05)  # alive: returns
             pid = camera._worker._process.pid
             assert pid is not None
