@@ -42,6 +42,7 @@ from typing import Any, Self, TypeVar
 import zenoh
 from google.protobuf.message import Message
 
+from controller.clock import clock_id
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.keys import Keys
 from controller.protocol.wire import PROTOCOL, WireError, encoding_of, parse
@@ -299,15 +300,20 @@ class TetherClient:
         self._world_changed_after_seq = int(seq)
 
     def clock_offset_ns(self) -> int:
-        """The daemon's wall clock minus this host's [ns], from the ``srv/time`` round trip
-        that took least time (Cristian's method: the error is under half of it). Measured
-        once per client."""
+        """The daemon's wall clock minus this host's [ns]: 0 where the daemon reads the same
+        clock (its ``clock_id`` is this host's, ``controller.clock``), else from the
+        ``srv/time`` round trip that took least time (Cristian's method: the error is under
+        half of it). Measured once per client."""
         if self._clock_offset_ns is None:
             best: tuple[int, int] | None = None
             for _ in range(CLOCK_PROBES):
                 sent = time.time_ns()
-                daemon_ns = self.call("time", pb.TimeRequest(), pb.TimeReply).wall_ns
+                reply = self.call("time", pb.TimeRequest(), pb.TimeReply)
                 received = time.time_ns()
+                if reply.clock_id and reply.clock_id == clock_id():
+                    best = (0, 0)
+                    break
+                daemon_ns = reply.wall_ns
                 round_trip = received - sent
                 if best is None or round_trip < best[0]:
                     best = (round_trip, daemon_ns - (sent + received) // 2)

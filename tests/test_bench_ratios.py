@@ -1,10 +1,14 @@
-"""The loop bench's references: the bare rig tick measured phase by phase, and the daemon's
-numbers set over it and over the host floor."""
+"""The benches' references: the bare rig tick measured phase by phase and the transport's
+own latency, and the daemon's numbers set over them and over the host floor."""
 
 from __future__ import annotations
 
+import numpy as np
+
+from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
 from tether.bench.rig_tick import PHASES, measure_rig_tick
+from tether.bench.transport_floor import LOOP_PERIOD_US, measure_transport_floor
 
 
 def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
@@ -32,3 +36,27 @@ def test_ratios_are_the_daemons_numbers_over_the_same_runs_references() -> None:
     # A floor with no late tick at all gives no ratio rather than a division by zero.
     quiet = {"late_fraction": 0.0, "jitter_us_p99": 0.5}
     assert _ratios(report, quiet, rig_tick)["late_fraction_over_floor"] is None
+
+
+def test_the_transport_floor_times_stamped_puts_from_another_process() -> None:
+    result = measure_transport_floor(seconds=0.3, payload_bytes=453)
+    assert result["payload_bytes"] == 453
+    assert result["endpoint"] == "tcp"
+    latency, command = result["latency_us"], result["command_floor_us"]
+    assert 0 < latency["p50"] <= latency["p99"] <= latency["max"]  # type: ignore[index]
+    # Each command also waits for its tick (0 to 1 ms): the same messages, later.
+    assert command["count"] == latency["count"]  # type: ignore[index]
+    assert command["p50"] > latency["p50"]  # type: ignore[index]
+    assert command["max"] < latency["max"] + LOOP_PERIOD_US  # type: ignore[index]
+    assert 0.9 <= result["received_fraction"] <= 1.0  # type: ignore[operator]
+
+
+def test_latency_ratios_are_the_daemons_numbers_over_the_transport_floor() -> None:
+    floor = {"latency_us": {"p50": 200.0}, "command_floor_us": {"p99": 1250.0}}
+    state = np.array([100.0, 300.0, 500.0])
+    assert latency_ratios(state, {"p99": 2500.0}, floor) == {
+        "state_p50_over_floor_p50": 1.5,
+        "command_p99_over_floor_p99": 2.0,
+    }
+    # No twist applied (none timed): no command ratio rather than a crash.
+    assert latency_ratios(state, {"p99": None}, floor)["command_p99_over_floor_p99"] is None

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import zenoh
 
+from controller.clock import clock_id
 from controller.daemon import loop_process as on_loop_process
 from controller.daemon import loop_requests as on_loop
 from controller.daemon.dispatch import Dispatcher, Handler, Lane, Service
@@ -142,8 +143,11 @@ class Services:
 
     def time(self, request: pb.TimeRequest) -> pb.TimeReply:
         """The clocks now: a client on another host estimates its offset from the wall clock
-        (half the round trip is the error), and stamps its twists in the daemon's clock."""
-        return pb.TimeReply(wall_ns=time.time_ns(), device_time_s=self.loop.now_s)
+        (half the round trip is the error), and stamps its twists in the daemon's clock; one
+        that reads the same ``clock_id`` shares the clock (``controller.clock``)."""
+        return pb.TimeReply(
+            wall_ns=time.time_ns(), device_time_s=self.loop.now_s, clock_id=clock_id()
+        )
 
     def stats(self, request: pb.StatsRequest) -> pb.StatsReply:
         report: dict[str, Any] = self.loop.call(

@@ -327,12 +327,14 @@ class TimeRequest(_message.Message):
     def __init__(self, client: _Optional[str] = ...) -> None: ...
 
 class TimeReply(_message.Message):
-    __slots__ = ("wall_ns", "device_time_s")
+    __slots__ = ("wall_ns", "device_time_s", "clock_id")
     WALL_NS_FIELD_NUMBER: _ClassVar[int]
     DEVICE_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    CLOCK_ID_FIELD_NUMBER: _ClassVar[int]
     wall_ns: int
     device_time_s: float
-    def __init__(self, wall_ns: _Optional[int] = ..., device_time_s: _Optional[float] = ...) -> None: ...
+    clock_id: str
+    def __init__(self, wall_ns: _Optional[int] = ..., device_time_s: _Optional[float] = ..., clock_id: _Optional[str] = ...) -> None: ...
 
 class StatsRequest(_message.Message):
     __slots__ = ("reset", "client")

@@ -11,11 +11,17 @@ The twists go out at ``twist_rate_hz`` on average, each period drawn from ±50 %
 mean: at a fixed period the stream locks to one phase of the loop's tick for the whole run,
 and the wait for the tick, 0 to 1 ms by that phase, would be drawn once per run, not once
 per twist (runs of the same build differed by 1 ms in p50).
+
+``transport_floor`` (``tether.bench.transport_floor``, run after the daemon has stopped) is
+what zenoh alone takes on this host for a payload of a state's size, and for a command
+that only waits for the next tick; ``ratios`` sets the daemon's numbers over it, measured in
+the same run (these hosts differ 2× and more in speed, and the floor with them).
 """
 
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -23,12 +29,14 @@ from controller.client import TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import message_dict
 from controller.streams import Stream
+from tether.bench.transport_floor import measure_transport_floor
 from tether.daemon_process import DaemonProcess
 
 
-def _stamp_latency(data: bytes, received_ns: int) -> float:
+def _stamp_latency(data: bytes, received_ns: int) -> tuple[float, int]:
+    """(latency [µs], encoded size [bytes]) of one state."""
     header = pb.ArmState.FromString(data).header
-    return (received_ns - header.stamp.ToNanoseconds()) * 1e-3
+    return (received_ns - header.stamp.ToNanoseconds()) * 1e-3, len(data)
 
 
 def run_latency_bench(
@@ -40,7 +48,7 @@ def run_latency_bench(
             time.sleep(1.0)
             stream.drain()
             client.stats(reset=True)
-            latencies: list[float] = []
+            latencies: list[tuple[float, int]] = []
             sent = 0
             rng = np.random.default_rng(0)
             with client.twist_streamer(deadline_ms=100) as twists:
@@ -56,8 +64,9 @@ def run_latency_bench(
             latencies.extend(stream.drain())
             report = message_dict(client.stats())
             stream.close()
-    state = np.array(latencies)
+    state = np.array([latency for latency, _ in latencies])
     command = report["command_latency_us"]
+    floor = measure_transport_floor(payload_bytes=int(np.median([n for _, n in latencies])))
     return {
         "benchmark": "latency",
         "seconds": seconds,
@@ -71,4 +80,22 @@ def run_latency_bench(
         "twists_sent": sent,
         "loop_period_us": report["period_us"],
         "processes": processes,
+        "transport_floor": floor,
+        "ratios": latency_ratios(state, command, floor),
+    }
+
+
+def latency_ratios(
+    state_us: np.ndarray, command: dict[str, Any], floor: dict[str, Any]
+) -> dict[str, float | None]:
+    """The targets' terms over the floor's: state p50 over zenoh's own p50, command p99 over
+    that of a command that only waits for its tick."""
+    state_p50 = float(np.percentile(state_us, 50))
+    command_p99 = command.get("p99")
+    command_floor_p99 = floor["command_floor_us"]["p99"]
+    return {
+        "state_p50_over_floor_p50": round(state_p50 / floor["latency_us"]["p50"], 2),
+        "command_p99_over_floor_p99": (
+            None if command_p99 is None else round(command_p99 / command_floor_p99, 2)
+        ),
     }
