@@ -27,6 +27,8 @@ from tether.daemon_process import free_endpoint
 
 FRANKY_SIM_PORT = 1337  # libfranka's command port, which franky-sim serves
 STARTUP_TIMEOUT_S = 60.0
+#: How long the daemon bench's bare reference holds [s of robot time].
+BARE_SECONDS = 3.0
 
 
 def _wait_for_port(host: str, port: int, timeout_s: float) -> None:
@@ -76,9 +78,15 @@ def run_franka_daemon_bench(
     """The franka backend through the daemon (``--processes one`` or ``split``), holding,
     with a 1 kHz counter thread in the daemon's own process: the share of its 1 ms slots it
     kept says how much of the interpreter lock the loop leaves to the daemon's other
-    threads (in one process, pylibfranka holds it inside ``read_once``)."""
+    threads (in one process, pylibfranka holds it inside ``read_once``).
+
+    ``bare_loop`` is the reference from the same run: the same server held for
+    ``BARE_SECONDS`` by a lone loop with nothing of the daemon around it (on a small host
+    franky-sim's own physics, not the client, can set the rate)."""
     server = _start_franky_sim(robot_ip) if start_franky_sim else None
     try:
+        with FrankaArm(robot_ip=robot_ip, realtime="ignore") as arm:
+            bare = asdict(run_hold_benchmark(arm, BARE_SECONDS))
         with tempfile.TemporaryDirectory() as tmp:
             robot_toml = Path(tmp) / "robot.toml"
             robot_toml.write_text(
@@ -91,7 +99,8 @@ def run_franka_daemon_bench(
                 record_dir=Path(tmp),
                 processes=processes,
             )
-            return {"processes": processes, **_hold_through_daemon(config, seconds)}
+            through = _hold_through_daemon(config, seconds)
+            return {"processes": processes, **through, "bare_loop": bare}
     finally:
         if server is not None:
             server.terminate()
