@@ -40,9 +40,15 @@ def _stamp_latency(data: bytes, received_ns: int) -> tuple[float, int]:
 
 
 def run_latency_bench(
-    seconds: float = 5.0, twist_rate_hz: float = 250.0, processes: str = "split"
+    seconds: float = 5.0,
+    twist_rate_hz: float = 250.0,
+    processes: str = "split",
+    realtime_priority: int | None = None,
 ) -> dict[str, object]:
-    with DaemonProcess(["--no-camera", "--pace", "realtime", "--processes", processes]) as daemon:
+    args = ["--no-camera", "--pace", "realtime", "--processes", processes]
+    if realtime_priority is not None:
+        args += ["--realtime-priority", str(realtime_priority)]
+    with DaemonProcess(args) as daemon:
         with TetherClient(transport=daemon.transport, name="bench-latency") as client:
             stream = Stream(client.session, client.keys.state, _stamp_latency, capacity=20_000)
             time.sleep(1.0)
@@ -80,6 +86,7 @@ def run_latency_bench(
         "twists_sent": sent,
         "loop_period_us": report["period_us"],
         "processes": processes,
+        "realtime_priority": realtime_priority,
         "transport_floor": floor,
         "ratios": latency_ratios(state, command, floor),
     }

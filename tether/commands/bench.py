@@ -50,6 +50,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="split",
         help="the daemon's layout (tether controller --processes)",
     )
+    latency.add_argument(
+        "--realtime-priority",
+        type=int,
+        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off for the sim)",
+    )
     latency.set_defaults(run=_run_latency)
     fuzz = names.add_parser(
         "fuzz", help="fuzzed payloads on every key of a daemon: crashes, unanswered, misapplied"
@@ -159,7 +164,10 @@ def _run_latency(args: argparse.Namespace) -> int:
     from tether.bench.latency import run_latency_bench
 
     _check_seconds(args.seconds)
-    _print(run_latency_bench(args.seconds, processes=args.processes), args.json)
+    result = run_latency_bench(
+        args.seconds, processes=args.processes, realtime_priority=args.realtime_priority
+    )
+    _print(result, args.json)
     return 0
 
 
