@@ -404,8 +404,10 @@ class StartCamera(OffLoop):
 
     def run(self, host: LoopHost) -> str:
         camera, config = host.devices.camera, host.devices.camera_config
-        if camera is None or host.camera_watch is not None:
+        if camera is None:
             return "the loop process has no camera to stream"
+        if host.camera_watch is not None:
+            return "the camera was started already (the daemon starts it once)"
         if camera.portable and config is not None:
             camera = host.devices.camera = ProcessCamera(config)
         try:

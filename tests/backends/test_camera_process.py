@@ -7,10 +7,12 @@ from __future__ import annotations
 import os
 import signal
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from controller.daemon.loop_process import LoopHost, StartCamera
 from controller.ipc.frame_sink import RingFrameSink
 from controller.ipc.ring import RecordRing
 from drivers.camera_process import ProcessCamera
@@ -54,3 +56,19 @@ def test_a_killed_capture_process_is_named_with_how_it_ended(frame_ring: RecordR
         os.kill(pid, signal.SIGKILL)
         with pytest.raises(DeviceConnectionError, match="killed by SIGKILL"):
             camera.wait_stream(timeout_s=5.0)
+
+
+def test_the_loop_process_starts_its_camera_once(frame_ring: RecordRing) -> None:
+    devices = SimpleNamespace(camera=ProcessCamera(MOCK), camera_config=MOCK)
+    events = SimpleNamespace(publish=lambda *args: None)
+    host = LoopHost(None, devices, None, None, events)  # type: ignore[arg-type]
+    try:
+        assert StartCamera(frame_ring.name).run(host) == ""
+        assert StartCamera(frame_ring.name).run(host) == (
+            "the camera was started already (the daemon starts it once)"
+        )
+    finally:
+        host.stopping.set()
+        camera = host.devices.camera
+        assert camera is not None
+        camera.close()
