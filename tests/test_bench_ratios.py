@@ -3,8 +3,6 @@ own latency, and the daemon's numbers set over them and over the host floor."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
 from tether.bench.rig_tick import PHASES, measure_rig_tick
@@ -53,7 +51,7 @@ def test_the_transport_floor_times_stamped_puts_from_another_process() -> None:
 
 def test_latency_ratios_are_the_daemons_numbers_over_the_transport_floor() -> None:
     floor = {"latency_us": {"p50": 200.0}, "command_floor_us": {"p99": 1250.0}}
-    state = np.array([100.0, 300.0, 500.0])
+    state = {"p50": 300.0}
     assert latency_ratios(state, {"p99": 2500.0}, floor) == {
         "state_p50_over_floor_p50": 1.5,
         "command_p99_over_floor_p99": 2.0,

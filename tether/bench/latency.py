@@ -29,7 +29,7 @@ from controller.client import TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.codec import message_dict
 from controller.streams import Stream
-from tether.bench.transport_floor import measure_transport_floor
+from tether.bench.transport_floor import measure_transport_floor, percentiles_us
 from tether.daemon_process import DaemonProcess
 
 
@@ -70,18 +70,13 @@ def run_latency_bench(
             latencies.extend(stream.drain())
             report = message_dict(client.stats())
             stream.close()
-    state = np.array([latency for latency, _ in latencies])
+    state = percentiles_us(np.array([latency for latency, _ in latencies]))
     command = report["command_latency_us"]
     floor = measure_transport_floor(payload_bytes=int(np.median([n for _, n in latencies])))
     return {
         "benchmark": "latency",
         "seconds": seconds,
-        "state_latency_us": {
-            "p50": round(float(np.percentile(state, 50)), 1),
-            "p99": round(float(np.percentile(state, 99)), 1),
-            "max": round(float(state.max()), 1),
-            "count": int(state.size),
-        },
+        "state_latency_us": state,
         "command_latency_us": command,
         "twists_sent": sent,
         "loop_period_us": report["period_us"],
@@ -93,15 +88,14 @@ def run_latency_bench(
 
 
 def latency_ratios(
-    state_us: np.ndarray, command: dict[str, Any], floor: dict[str, Any]
+    state: dict[str, Any], command: dict[str, Any], floor: dict[str, Any]
 ) -> dict[str, float | None]:
     """The targets' terms over the floor's: state p50 over zenoh's own p50, command p99 over
     that of a command that only waits for its tick."""
-    state_p50 = float(np.percentile(state_us, 50))
     command_p99 = command.get("p99")
     command_floor_p99 = floor["command_floor_us"]["p99"]
     return {
-        "state_p50_over_floor_p50": round(state_p50 / floor["latency_us"]["p50"], 2),
+        "state_p50_over_floor_p50": round(state["p50"] / floor["latency_us"]["p50"], 2),
         "command_p99_over_floor_p99": (
             None if command_p99 is None else round(command_p99 / command_floor_p99, 2)
         ),

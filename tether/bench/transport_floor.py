@@ -72,13 +72,14 @@ def measure_transport_floor(seconds: float = 3.0, payload_bytes: int = 700) -> d
         "seconds": seconds,
         "payload_bytes": payload_bytes,
         "endpoint": endpoint.split("/", 1)[0],
-        "latency_us": _percentiles(latency),
-        "command_floor_us": _percentiles(latency + wait),
+        "latency_us": percentiles_us(latency),
+        "command_floor_us": percentiles_us(latency + wait),
         "received_fraction": round(latency.size / round(seconds * RATE_HZ), 4),
     }
 
 
-def _percentiles(values: np.ndarray) -> dict[str, float | int]:
+def percentiles_us(values: np.ndarray) -> dict[str, float | int]:
+    """p50, p99 and max of latencies [µs], to 0.1 µs, and how many there were."""
     return {
         "p50": round(float(np.percentile(values, 50)), 1),
         "p99": round(float(np.percentile(values, 99)), 1),

@@ -20,11 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     loop.add_argument("--camera", action="store_true", help="render and publish the camera too")
     loop.add_argument("--no-record", action="store_true", help="without a recording")
     loop.add_argument("--no-slow-subscriber", action="store_true", help="without the slow one")
-    loop.add_argument(
-        "--realtime-priority",
-        type=int,
-        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off for the sim)",
-    )
+    _add_realtime_priority(loop)
     loop.add_argument("--switch-interval-us", type=float, default=200.0)
     loop.add_argument(
         "--processes",
@@ -50,11 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="split",
         help="the daemon's layout (tether controller --processes)",
     )
-    latency.add_argument(
-        "--realtime-priority",
-        type=int,
-        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off for the sim)",
-    )
+    _add_realtime_priority(latency)
     latency.set_defaults(run=_run_latency)
     fuzz = names.add_parser(
         "fuzz", help="fuzzed payloads on every key of a daemon: crashes, unanswered, misapplied"
@@ -158,6 +150,14 @@ def _run_loop(args: argparse.Namespace) -> int:
     )
     _print(result, args.json)
     return 0
+
+
+def _add_realtime_priority(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        help="SCHED_FIFO of the loop (0: off; default: the daemon's, off for the sim)",
+    )
 
 
 def _run_latency(args: argparse.Namespace) -> int:
