@@ -3,9 +3,11 @@ own latency, and the daemon's numbers set over them and over the host floor."""
 
 from __future__ import annotations
 
+import time
+
 from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
-from tether.bench.rig_tick import PHASES, measure_rig_tick
+from tether.bench.rig_tick import PHASES, _measure, measure_rig_tick
 from tether.bench.transport_floor import LOOP_PERIOD_US, measure_transport_floor
 
 
@@ -19,15 +21,34 @@ def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
     sensors = result["with_sensors"]  # the rig as the daemon opens it: F/T and gripper too
     assert sensors["ticks"] == 200  # type: ignore[index]
     assert sensors["tick"]["p50"] > 0  # type: ignore[index]
+    paced = result["paced"]  # the same two rigs, each tick on a 1 ms slot as the daemon's
+    assert paced["ticks"] == 200 and paced["with_sensors"]["ticks"] == 200  # type: ignore[index]
+
+
+def test_a_paced_rig_tick_starts_on_each_1_ms_slot() -> None:
+    def wall_s(ticks: int) -> float:
+        began = time.perf_counter()
+        result = _measure(ticks, sensors=False, paced=True)
+        assert result["ticks"] == ticks
+        return time.perf_counter() - began
+
+    # 300 more ticks take 300 more slots (0.3 s); back to back some 300 × 0.2 ms.
+    assert wall_s(400) - wall_s(100) >= 0.25
 
 
 def test_ratios_are_the_daemons_numbers_over_the_same_runs_references() -> None:
     report = {"work_us": {"p50": 300.0}, "late_fraction": 0.004, "jitter_us": {"p99": 50.0}}
     floor = {"late_fraction": 0.002, "jitter_us_p99": 0.5}
-    rig_tick = {"tick": {"p50": 120.0}, "with_sensors": {"tick": {"p50": 200.0}}}
+    rig_tick = {
+        "tick": {"p50": 120.0},
+        "with_sensors": {"tick": {"p50": 200.0}},
+        "paced": {"tick": {"p50": 240.0}, "with_sensors": {"tick": {"p50": 375.0}}},
+    }
     assert _ratios(report, floor, rig_tick) == {
         "work_p50_over_rig_tick_p50": 2.5,
         "work_p50_over_sensor_rig_tick_p50": 1.5,
+        "work_p50_over_paced_rig_tick_p50": 1.25,
+        "work_p50_over_paced_sensor_rig_tick_p50": 0.8,
         "late_fraction_over_floor": 2.0,
         "jitter_p99_over_floor": 100.0,
     }

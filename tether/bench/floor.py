@@ -16,6 +16,15 @@ import time
 import numpy as np
 
 LATE_S = 500e-6
+PERIOD_S = 0.001
+
+
+def spin_until(target: float) -> float:
+    """Spin on ``perf_counter`` to ``target``; return the time it ended. The sim world waits
+    for its slots so too: sleep alone wakes late on a shared VM."""
+    while (now := time.perf_counter()) < target:
+        pass
+    return now
 
 
 def measure_floor(seconds: float = 3.0, work_us: float = 150.0) -> dict[str, object]:
@@ -24,12 +33,10 @@ def measure_floor(seconds: float = 3.0, work_us: float = 150.0) -> dict[str, obj
     late = 0
     target = last = time.perf_counter()
     for i in range(ticks):
-        target += 0.001
+        target += PERIOD_S
         if time.perf_counter() - target > 0.05:  # resynchronise after a stall, as the world
             target = time.perf_counter()
-        while time.perf_counter() < target:
-            pass
-        now = time.perf_counter()
+        now = spin_until(target)
         late += now - target > LATE_S
         periods[i] = now - last
         last = now
@@ -37,7 +44,7 @@ def measure_floor(seconds: float = 3.0, work_us: float = 150.0) -> dict[str, obj
         while time.perf_counter() < end:
             pass
     p = periods[1:]
-    jitter = np.abs(p - 0.001)
+    jitter = np.abs(p - PERIOD_S)
     return {
         "seconds": seconds,
         "work_us": work_us,

@@ -9,7 +9,8 @@ daemon nothing, unlike a query).
 It first runs ``tether.bench.floor`` (a lone Python loop, nothing of Tether in it) for 3 s:
 ``host_floor`` is what this machine allows any Python 1 kHz loop right now; then
 ``tether.bench.rig_tick``: ``rig_tick_us`` is what one tick of the bare rig costs (physics,
-model terms, law, write), phase by phase. ``ratios`` sets the daemon's numbers over those
+model terms, law, write), phase by phase, back to back and ``paced`` on 1 ms slots as the
+daemon's ticks are. ``ratios`` sets the daemon's numbers over those
 two, measured in the same run: a timing is judged as a ratio, these hosts differing 2× and
 more in speed.
 
@@ -59,18 +60,28 @@ def _ratios(
     report: Mapping[str, Any], floor: Mapping[str, Any], rig_tick: Mapping[str, Any]
 ) -> dict[str, float | None]:
     """The daemon's numbers over their references from the same run (the targets' terms:
-    work p50 over the bare rig tick's, late fraction and jitter p99 over the floor's)."""
+    work p50 over the bare rig tick's, back to back and paced, late fraction and jitter p99
+    over the floor's)."""
 
     def over(value: float | None, reference: float | None) -> float | None:
         if value is None or not reference:
             return None
         return round(value / reference, 2)
 
-    sensors = rig_tick.get("with_sensors") or {}
+    work = report["work_us"]["p50"]
+    paced = rig_tick.get("paced") or {}
+
+    def tick_p50(rig: Mapping[str, Any]) -> float | None:
+        return (rig.get("tick") or {}).get("p50")
+
     return {
-        "work_p50_over_rig_tick_p50": over(report["work_us"]["p50"], rig_tick["tick"]["p50"]),
+        "work_p50_over_rig_tick_p50": over(work, tick_p50(rig_tick)),
         "work_p50_over_sensor_rig_tick_p50": over(
-            report["work_us"]["p50"], sensors.get("tick", {}).get("p50")
+            work, tick_p50(rig_tick.get("with_sensors") or {})
+        ),
+        "work_p50_over_paced_rig_tick_p50": over(work, tick_p50(paced)),
+        "work_p50_over_paced_sensor_rig_tick_p50": over(
+            work, tick_p50(paced.get("with_sensors") or {})
         ),
         "late_fraction_over_floor": over(report["late_fraction"], floor["late_fraction"]),
         "jitter_p99_over_floor": over(report["jitter_us"]["p99"], floor["jitter_us_p99"]),

@@ -10,6 +10,13 @@ sensor read each tick). The sensor's own physics (the constraint forces it measu
 inside ``read_once``, and the daemon reads and rotates each sample, so that rig is what the
 daemon's tick has around it.
 
+Both are measured twice more, ``paced``: each tick starts on a 1 ms slot after spinning to it,
+as the daemon's ticks do (the sim world spins to each slot), instead of straight after the
+last one. On the shared VMs here the same tick costs up to twice as much paced: what ran on
+the core in between (the spin, the hypervisor, neighbours) has moved the tick's code and data
+out of the caches. The daemon's ``work_us`` is measured paced, so ``paced`` is the reference
+measured under the same conditions, and the back-to-back one the rig at its best.
+
 Run as ``python -m tether.bench.rig_tick [ticks]``; prints one JSON object.
 """
 
@@ -28,19 +35,27 @@ from drivers.errors import DeviceTimeoutError
 from sim.backends.arm import SimArm
 from sim.backends.force_torque import SimForceTorque
 from sim.backends.gripper import SimGripper
+from tether.bench.floor import PERIOD_S, spin_until
 
 PHASES = ("read", "model", "law", "write")
 WARM_UP_TICKS = 200  # the compiled kernels load on their first calls
 
 
 def measure_rig_tick(ticks: int = 3000) -> dict[str, object]:
-    """Time ``ticks`` ticks of the empty rig at fast pace, the arm alone and with the
-    daemon's sensors; p50 and p99 [µs] per phase."""
-    arm_only = _measure(ticks, sensors=False)
-    return {**arm_only, "with_sensors": _measure(ticks, sensors=True)}
+    """Time ``ticks`` ticks of the empty rig, the arm alone and with the daemon's sensors,
+    back to back (fast pace) and ``paced`` (each on a 1 ms slot); p50 and p99 [µs] per
+    phase."""
+    return {
+        **_measure(ticks, sensors=False, paced=False),
+        "with_sensors": _measure(ticks, sensors=True, paced=False),
+        "paced": {
+            **_measure(ticks, sensors=False, paced=True),
+            "with_sensors": _measure(ticks, sensors=True, paced=True),
+        },
+    }
 
 
-def _measure(ticks: int, sensors: bool) -> dict[str, object]:
+def _measure(ticks: int, sensors: bool, paced: bool) -> dict[str, object]:
     times = np.empty((ticks, len(PHASES) + 1))
     world = f"bench-rig-tick-{'sensors' if sensors else 'arm'}"
     with ExitStack() as stack:
@@ -51,8 +66,13 @@ def _measure(ticks: int, sensors: bool) -> dict[str, object]:
         law = CartesianImpedance()
         target = arm.read_state().ee_pose.copy()
         arm.start_control(ControlMode.TORQUE)
+        slot = time.perf_counter()
         for i in range(-WARM_UP_TICKS, ticks):
-            t0 = time.perf_counter()
+            if paced:
+                slot = max(slot + PERIOD_S, time.perf_counter() - PERIOD_S)  # after a stall
+                t0 = spin_until(slot)
+            else:
+                t0 = time.perf_counter()
             state = arm.read_once()
             if sensor is not None:
                 try:
