@@ -161,6 +161,8 @@ class RingState:
         self._skill = ""
         self._errors: tuple[str, ...] = ()
         self.sample: WrenchSample | None = None
+        #: How many events the loop has sent (``PipeEvents.sent``).
+        self.events_sent: Callable[[], int] = lambda: 0
 
     def _wait_for_the_publisher(self) -> None:
         deadline = time.monotonic() + LOSSLESS_WAIT_S
@@ -222,6 +224,7 @@ class RingState:
             r["ft_time_s"] = sample.time_s
             r["ft_force_n"] = sample.force_n
             r["ft_torque_nm"] = sample.torque_nm
+        r["events"] = self.events_sent()
         if self._lossless and self._ring.unacknowledged >= self._ring.capacity // 2:
             self._wait_for_the_publisher()
         self._ring.write(r)
@@ -284,6 +287,10 @@ class PipeEvents:
         self.world: Callable[[], int] = lambda: 0
         self.written: Callable[[], int] = lambda: 0
         self.loop_thread = 0  # the ident of the thread that runs the ticks
+        #: The events queued so far (each state record carries the count: the I/O process
+        #: waits for them before a recording's timed stop at that record).
+        self.sent = 0
+        self._sending = threading.Lock()
 
     def publish(
         self,
@@ -297,7 +304,17 @@ class PipeEvents:
         on_tick = threading.get_ident() == self.loop_thread
         mark = self.written() + (1 if on_tick else 0)
         event = (int(kind), source, message, dict(details or {}), when, self.world(), mark)
-        self.queue.put(("event", event))
+        with self._sending:  # any thread may publish: the count is of events queued
+            self.queue.put(("event", event))
+            self.sent += 1
+
+    def pair_with(self, state: RingState) -> None:
+        """Mark each event with ``state``'s counts, and ``state``'s records with the events
+        sent; called on the thread that runs the ticks."""
+        self.world = lambda: state.world
+        self.written = lambda: state.written
+        state.events_sent = lambda: self.sent
+        self.loop_thread = threading.get_ident()
 
     def reject(self, source: str, field: str, reason: str, extra: Any = None) -> None:
         event = self._budget.rejection(source, field, reason, extra)
@@ -769,9 +786,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         devices = open_devices(settings.devices, settings.robot, plugin)
         plugin.attach(devices)
         state = RingState(rings["state"], tick_fd, lossless=not devices.arm.real_time)
-        outputs.world = lambda: state.world
-        outputs.written = lambda: state.written
-        outputs.loop_thread = threading.get_ident()  # this thread runs ``loop.run()``
+        outputs.pair_with(state)
         gripper = None
         if devices.gripper is not None:
             gripper = GripperService(

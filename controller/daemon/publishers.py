@@ -78,7 +78,11 @@ class Output(Protocol):
 
 class Topic:
     """A zenoh publisher of ``message`` (its encoding names the type, as every payload's
-    does), whose messages also go to the active recordings."""
+    does), whose messages also go to the active recordings.
+
+    Whether it has subscribers is kept up to date by a matching listener: asking zenoh
+    (``matching_status``) costs some 20 µs, and the I/O process asks for every topic on
+    every tick."""
 
     def __init__(
         self,
@@ -97,6 +101,13 @@ class Topic:
         )
         self._recordings = recordings
         self.count = 0
+        # The listener first, then the status as it stands: a change in between is not lost.
+        self._matching_listener = self._publisher.declare_matching_listener(self._on_matching)
+        self._matching = matched(self._publisher)
+
+    def _on_matching(self, status: zenoh.MatchingStatus) -> None:
+        """Called on a zenoh thread when the first subscriber comes or the last one goes."""
+        self._matching = bool(status.matching)
 
     def put(self, data: bytes, log_ns: int) -> None:
         self._publisher.put(data)
@@ -106,13 +117,14 @@ class Topic:
 
     @property
     def has_subscribers(self) -> bool:
-        return matched(self._publisher)
+        return self._matching
 
     @property
     def wanted(self) -> bool:
-        return self._recordings.active or matched(self._publisher)
+        return self._matching or self._recordings.active
 
     def undeclare(self) -> None:
+        self._matching_listener.undeclare()
         self._publisher.undeclare()
 
 

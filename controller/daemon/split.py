@@ -62,7 +62,7 @@ from controller.daemon.publishers import (
 )
 from controller.daemon.skills.base import LiveState, SkillSpecError
 from controller.ipc import records
-from controller.ipc.records import MODES, get_text, put_text
+from controller.ipc.records import MODES, StateValues, get_text, put_text
 from controller.ipc.ring import RecordRing
 from drivers.arm import ArmState
 from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
@@ -136,6 +136,7 @@ class LoopProcess:
         #: Events waiting for the states of their tick (``_receive_events``); the publisher
         #: sends each right after the state record its mark names.
         self._events_due: deque[tuple[float, EventRecord]] = deque()  # (arrival [s], event)
+        self._events_received = 0  # of the loop's events (its ``PipeEvents.sent``)
         #: For the first state record of each world (by its index in the ring): the ``seq``
         #: of the last state published before it. A few are kept; a reply waits for one.
         self._seq_before_world: dict[int, int] = {}
@@ -438,9 +439,21 @@ class LoopProcess:
                     if kind == "event":
                         with self._published:
                             self._events_due.append((time.monotonic(), value))
+                            self._events_received += 1
+                            self._published.notify_all()
             except (EOFError, OSError):
                 return
             self._publish_late_events()
+
+    def _catch_up_events(self, sent: int, published: int) -> None:
+        """Before an action at a state record (a recording's stop at a device time): wait,
+        CATCH_UP_S at most, for the ``sent`` events the loop had sent when it wrote the
+        record, and publish those due before it (the first ``published`` records'). The
+        events come on a pipe of their own and the states on the ring, and a loaded host
+        can hold the pipe back past the stop: the recording would lose its last events."""
+        with self._published:
+            self._published.wait_for(lambda: self._events_received >= sent, CATCH_UP_S)
+        self._publish_due_events(published)
 
     def _publish_late_events(self) -> None:
         """The events that waited for the publisher longer than CATCH_UP_S, oldest first."""
@@ -519,7 +532,7 @@ class LoopProcess:
                     if int(states[k]["world"]) != record_world:
                         record_world = int(states[k]["world"])
                         self._note_world_start(first + k)
-                    last_ft = self._publish_state(states[k], last_ft)
+                    last_ft = self._publish_state(states[k], last_ft, first + k)
                     if self._events_due:
                         self._publish_due_events(first + k + 1)
                 state_reader.acknowledge()
@@ -537,42 +550,33 @@ class LoopProcess:
             while len(self._seq_before_world) > WORLD_MARKS_KEPT:
                 del self._seq_before_world[min(self._seq_before_world)]
 
-    def _publish_state(self, r: np.void, last_ft: int) -> int:
-        time_s = float(r["time_s"])
-        self.now_s = time_s
-        self.mode = Mode(MODES[int(r["mode"])])
-        self.active_skill = get_text(r["active_skill"])
+    def _publish_state(self, r: np.void, last_ft: int, index: int) -> int:
+        """Publish state record ``index`` (and its wrench); the last F/T sequence sent."""
+        v = StateValues._make(r.item())
+        self.now_s = v.time_s
+        self.mode = Mode(MODES[v.mode])
+        self.active_skill = get_text(v.active_skill)
         if self._timed:  # rare: only a stop of a recording at a device time waits here
-            for action in self._due(time_s):
+            due = self._due(v.time_s)
+            if due:
+                self._catch_up_events(v.events, index)
+            for action in due:
                 action()
-        if int(r["world"]) > self._world_seen:
-            self._new_world(int(r["world"]))
-        if self.wrench_pub is not None and r["ft_valid"] and int(r["ft_sequence"]) != last_ft:
-            last_ft = int(r["ft_sequence"])
+        if v.world > self._world_seen:
+            self._new_world(v.world)
+        if self.wrench_pub is not None and v.ft_valid and v.ft_sequence != last_ft:
+            last_ft = v.ft_sequence
             self.wrench_pub.maybe_publish(
-                WrenchSample(
-                    float(r["ft_time_s"]),
-                    last_ft,
-                    np.array(r["ft_force_n"]),
-                    np.array(r["ft_torque_nm"]),
-                )
+                WrenchSample(v.ft_time_s, last_ft, v.ft_force_n, v.ft_torque_nm)
             )
         assert self.state_pub is not None
-        state = ArmState(
-            time_s,
-            np.array(r["q"]),
-            np.array(r["dq"]),
-            np.array(r["tau_j"]),
-            np.zeros(7),
-            np.array(r["tau_ext"]),
-            np.array(r["ee_pose"]),
-        )
-        errors = get_text(r["errors"])
+        state = ArmState(v.time_s, v.q, v.dq, v.tau_j, np.zeros(7), v.tau_ext, v.ee_pose)
+        errors = get_text(v.errors)
         self.state_pub.maybe_publish(
             state,
-            np.array(r["ee_twist"]),
-            np.array(r["wrench_base"]),
-            float(r["gripper_width_m"]),
+            v.ee_twist,
+            v.wrench_base,
+            v.gripper_width_m,
             self.mode.value,
             self.active_skill,
             tuple(errors.split("\n")) if errors else (),

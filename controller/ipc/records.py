@@ -16,7 +16,10 @@ Strings are UTF-8 in fixed byte fields, cut at a character boundary where too lo
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from numpy.typing import NDArray
 
 #: The loop's modes, in the order of their codes in ``STATE["mode"]``.
 MODES = ("idle", "hold", "teach", "twist", "skill", "stopped")
@@ -43,8 +46,39 @@ STATE = np.dtype(
         ("ft_time_s", "<f8"),
         ("ft_force_n", "<f8", (3,)),
         ("ft_torque_nm", "<f8", (3,)),
+        ("events", "<u8"),  # the events the loop had sent when it wrote the record
     ]
 )
+
+
+class StateValues(NamedTuple):
+    """A ``STATE`` record's fields as plain values, copied out in one call:
+    ``StateValues._make(record.item())``. Read one by one, a structured record's fields
+    cost some 1.5 µs each (2.5 as arrays); ``item()`` takes all 19 in about 7 µs."""
+
+    time_s: float
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    tau_j: NDArray[np.float64]
+    tau_ext: NDArray[np.float64]
+    ee_pose: NDArray[np.float64]
+    ee_twist: NDArray[np.float64]
+    wrench_base: NDArray[np.float64]
+    gripper_width_m: float
+    mode: int
+    world: int
+    active_skill: bytes
+    errors: bytes
+    ft_valid: int
+    ft_sequence: int
+    ft_time_s: float
+    ft_force_n: NDArray[np.float64]
+    ft_torque_nm: NDArray[np.float64]
+    events: int
+
+
+if StateValues._fields != STATE.names:
+    raise TypeError("StateValues must list STATE's fields in their order")
 
 SKILL = np.dtype(
     [

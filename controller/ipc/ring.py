@@ -72,6 +72,21 @@ def _slot_dtype(dtype: np.dtype) -> np.dtype:
     return np.dtype([("seq", "<u8"), ("record", np.dtype(dtype))], align=True)
 
 
+def _rows_of(records: object, dtype: np.dtype) -> NDArray[np.uint8] | None:
+    """Records of ``dtype`` (a C-contiguous array, or one ``np.void``) as a view of their
+    bytes, a row (``dtype.itemsize``) each; None for anything else (another layout, a
+    strided array). Copied as bytes, a state record takes about 1 µs; numpy's assignment
+    of a structured record goes field by field and takes 20-30 µs, on the loop's tick and
+    again in the reader."""
+    if getattr(records, "dtype", None) != dtype:
+        return None
+    try:
+        rows: NDArray[np.uint8] = np.frombuffer(records, np.uint8)  # type: ignore[call-overload]
+    except (ValueError, BufferError):
+        return None
+    return rows.reshape(-1, dtype.itemsize)
+
+
 class RecordRing:
     """A ring of ``capacity`` records of ``dtype`` in a named shared-memory block.
 
@@ -88,6 +103,13 @@ class RecordRing:
         self._slots = np.ndarray((capacity,), slots, buffer=shm.buf, offset=HEADER.itemsize)
         self._seq = self._slots["seq"]
         self._records = self._slots["record"]
+        # The same records as rows of bytes, which copy whole (``_rows_of``).
+        assert slots.fields is not None
+        start = slots.fields["record"][1]
+        rows = np.ndarray(
+            (capacity, slots.itemsize), np.uint8, buffer=shm.buf, offset=HEADER.itemsize
+        )
+        self._record_bytes = rows[:, start : start + self.dtype.itemsize]
         self._written = self._header["written"]
         self._acknowledged = self._header["acknowledged"]
         self.capacity = capacity
@@ -168,7 +190,11 @@ class RecordRing:
         n = self._next
         i = n % self.capacity
         self._seq[i] = 2 * n + 1  # odd: being written
-        self._records[i] = record
+        rows = _rows_of(record, self.dtype)
+        if rows is None or len(rows) != 1:
+            self._records[i] = record
+        else:
+            self._record_bytes[i] = rows[0]
         self._seq[i] = 2 * n + 2
         self._written[0] = n + 1
         self._next = n + 1
@@ -196,6 +222,7 @@ class RecordRing:
     def close(self) -> None:
         """Let go of the block in this process (views of it must be gone)."""
         self._seq = self._records = self._written = self._acknowledged = None  # type: ignore[assignment]
+        self._record_bytes = None  # type: ignore[assignment]
         self._header = self._slots = None  # type: ignore[assignment]
         self._shm.close()
 
@@ -217,9 +244,10 @@ class RingReader:
         reader of a ring, its main one, acknowledges)."""
         self._ring._acknowledged[0] = self.cursor
 
-    def _copy(self, n: int, out: NDArray[np.void]) -> bool | None:
-        """Copy record ``n`` into ``out`` (0-d or one element): True when whole, False when
-        overwritten by a later record, None when it is not (yet) written."""
+    def _copy(self, n: int, out: NDArray[np.void] | NDArray[np.uint8]) -> bool | None:
+        """Copy record ``n`` into ``out`` (0-d or one element, or a row of its bytes): True
+        when whole, False when overwritten by a later record, None when it is not (yet)
+        written."""
         ring = self._ring
         i = n % ring.capacity
         done = 2 * n + 2
@@ -231,7 +259,7 @@ class RingReader:
                 return None  # the slot still holds an older record
             if before > done:
                 return False  # a later lap overwrote it
-            out[...] = ring._records[i]
+            out[...] = ring._record_bytes[i] if out.dtype == np.uint8 else ring._records[i]
             return int(ring._seq[i]) == done  # unchanged: the copy is whole
         return None
 
@@ -240,6 +268,8 @@ class RingReader:
         ring's dtype), at most ``len(out)`` of them, oldest first."""
         ring = self._ring
         written = ring.written
+        if self.cursor >= written:  # nothing new: the common case of a polled ring
+            return ReadResult(0, 0, self.cursor)
         lost = 0
         oldest = written - ring.capacity
         if self.cursor < oldest:
@@ -247,8 +277,9 @@ class RingReader:
             self.cursor = oldest
         first = self.cursor
         count = 0
+        rows = _rows_of(out, ring.dtype)
         while count < len(out) and self.cursor < written:
-            whole = self._copy(self.cursor, out[count : count + 1])
+            whole = self._copy(self.cursor, out[count : count + 1] if rows is None else rows[count])
             if whole is None:
                 break
             if whole is False:  # lapped while reading
@@ -267,12 +298,13 @@ class RingReader:
         """Copy the newest whole record into ``out`` (one record); returns its sequence
         number, or None if nothing has been written. Moves the cursor past it."""
         ring = self._ring
+        rows = _rows_of(out, ring.dtype)
         for _ in range(TORN_RETRIES):
             written = ring.written
             if written == 0:
                 return None
             n = written - 1
-            if self._copy(n, out) is True:
+            if self._copy(n, out if rows is None else rows[0]) is True:
                 self.cursor = max(self.cursor, n + 1)
                 return n
         return None

@@ -10,6 +10,8 @@ from multiprocessing.shared_memory import SharedMemory
 import numpy as np
 import pytest
 
+from controller.ipc import records
+from controller.ipc.records import get_text, put_text
 from controller.ipc.ring import RecordRing, RingError
 from tether.bench.ipc import run_ipc_bench
 
@@ -169,3 +171,30 @@ def test_the_ipc_bench_passes_every_record_through_both_channels() -> None:
     assert ring["received"] + ring["lost"] == 300 and ring["missing"] == ring["lost"]
     assert pipe["received"] == 300
     assert ring["latency_us"]["p50"] > 0 and pipe["write_us"]["p50"] > 0
+
+
+def test_a_state_record_copies_whole_in_every_form_a_caller_hands_over() -> None:
+    # A contiguous record goes as bytes; a numpy scalar or a strided buffer field by field.
+    made = RecordRing.create(records.STATE, 4)
+    try:
+        rec = np.zeros((), records.STATE)
+        rec["time_s"], rec["q"], rec["ee_pose"] = 1.5, np.arange(7.0), np.eye(4)
+        rec["active_skill"] = put_text("öffnen", 64)
+        rec["errors"] = put_text("joint 3 near its limit\nF/T sensor silent", 512)
+        rec["ft_sequence"] = -3
+        reader = made.reader()
+        made.write(rec)
+        made.write(rec[()])
+        strided = np.zeros(4, records.STATE)[::2]
+        assert reader.read(strided).count == 2
+        contiguous = np.zeros(2, records.STATE)
+        assert made.reader(from_start=True).read(contiguous).count == 2
+        for got in (*strided, *contiguous):
+            v = records.StateValues._make(got.item())
+            assert v.time_s == 1.5 and v.q.tolist() == list(range(7)) and v.ft_sequence == -3
+            assert (v.ee_pose == np.eye(4)).all()
+            assert get_text(v.active_skill) == "öffnen"
+            assert get_text(v.errors).split("\n")[1] == "F/T sensor silent"
+    finally:
+        made.close()
+        made.unlink()

@@ -17,6 +17,7 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from controller.client import ClientError, RequestRejectedError, TetherClient
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
+from controller.recording import read_messages
 from controller.streams import Stream
 from learning.demonstration import load_demonstration
 from sim.plugin.client import SimClient
@@ -172,7 +173,16 @@ def test_a_seeded_demonstration_records_the_same_states_as_in_one_process(
     assert np.array_equal(a.positions, b.positions)
     assert np.array_equal(a.forces_base, b.forces_base)
     events = "tether/panda/events"
-    assert one.counts[events] == split.counts[events]  # the switch to teach mode too
+    # The switch to teach mode too; on a difference, the failure names the events.
+    assert one.counts[events] == split.counts[events], (_events(one.path), _events(split.path))
+
+
+def _events(path: Path) -> list[tuple[float, str, str]]:
+    """(log time [s], source, message) of each event recorded at ``path``."""
+    return [
+        (m.log_time_ns * 1e-9, m.message.source, m.message.message)
+        for m in read_messages(path, ["tether/panda/events"])
+    ]
 
 
 def test_a_world_reset_and_a_tare_go_through_the_loop_process(client: TetherClient) -> None:

@@ -1,0 +1,49 @@
+"""A daemon topic knows whether anyone takes its messages, from zenoh's matching listener,
+as subscribers come and go on another session."""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Callable
+
+from controller.daemon.publishers import Topic
+from controller.daemon.recorder import Recordings
+from controller.protocol import tether_pb2 as pb
+from controller.transport import TransportConfig
+
+KEY = "tether-test/matching/state"
+
+
+def _free_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def _within(seconds: float, condition: Callable[[], bool]) -> bool:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+def test_a_topic_is_wanted_while_a_remote_subscriber_is_there() -> None:
+    endpoint = _free_endpoint()
+    with (
+        TransportConfig(listen=(endpoint,)).open("daemon") as daemon,
+        TransportConfig(connect=(endpoint,)).open("client") as client,
+    ):
+        topic = Topic(daemon, KEY, pb.ArmState, Recordings())
+        try:
+            assert not topic.wanted and not topic.has_subscribers
+            subscriber = client.declare_subscriber(KEY, lambda sample: None)
+            assert _within(5.0, lambda: topic.has_subscribers)
+            assert topic.wanted
+            subscriber.undeclare()
+            assert _within(5.0, lambda: not topic.has_subscribers)
+            assert not topic.wanted
+        finally:
+            topic.undeclare()
