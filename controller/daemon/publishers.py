@@ -80,9 +80,11 @@ class Topic:
     """A zenoh publisher of ``message`` (its encoding names the type, as every payload's
     does), whose messages also go to the active recordings.
 
-    Whether it has subscribers is kept up to date by a matching listener: asking zenoh
-    (``matching_status``) costs some 20 µs, and the I/O process asks for every topic on
-    every tick."""
+    Whether it has subscribers comes from a matching listener while it has some: asking
+    zenoh (``matching_status``) costs some 20 µs, and the I/O process asks for every topic
+    on every tick. While the listener says none, zenoh is asked all the same: the listener
+    hears of a new subscriber a moment after zenoh does, and a message for a client that
+    has just subscribed (an event it then asks for) must not be dropped."""
 
     def __init__(
         self,
@@ -117,11 +119,11 @@ class Topic:
 
     @property
     def has_subscribers(self) -> bool:
-        return self._matching
+        return self._matching or matched(self._publisher)
 
     @property
     def wanted(self) -> bool:
-        return self._matching or self._recordings.active
+        return self._matching or self._recordings.active or matched(self._publisher)
 
     def undeclare(self) -> None:
         self._matching_listener.undeclare()

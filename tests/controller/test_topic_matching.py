@@ -1,5 +1,6 @@
-"""A daemon topic knows whether anyone takes its messages, from zenoh's matching listener,
-as subscribers come and go on another session."""
+"""A daemon topic knows whether anyone takes its messages as subscribers come and go on
+another session; while it has some, from zenoh's matching listener, without asking zenoh
+on every tick."""
 
 from __future__ import annotations
 
@@ -7,6 +8,9 @@ import socket
 import time
 from collections.abc import Callable
 
+import pytest
+
+from controller.daemon import publishers
 from controller.daemon.publishers import Topic
 from controller.daemon.recorder import Recordings
 from controller.protocol import tether_pb2 as pb
@@ -30,7 +34,9 @@ def _within(seconds: float, condition: Callable[[], bool]) -> bool:
     return True
 
 
-def test_a_topic_is_wanted_while_a_remote_subscriber_is_there() -> None:
+def test_a_topic_is_wanted_while_a_remote_subscriber_is_there(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     endpoint = _free_endpoint()
     with (
         TransportConfig(listen=(endpoint,)).open("daemon") as daemon,
@@ -41,7 +47,17 @@ def test_a_topic_is_wanted_while_a_remote_subscriber_is_there() -> None:
             assert not topic.wanted and not topic.has_subscribers
             subscriber = client.declare_subscriber(KEY, lambda sample: None)
             assert _within(5.0, lambda: topic.has_subscribers)
-            assert topic.wanted
+            asked: list[object] = []
+
+            def ask(publisher: object) -> bool:
+                asked.append(publisher)
+                return False
+
+            with monkeypatch.context() as patch:
+                patch.setattr(publishers, "matched", ask)
+                assert _within(5.0, lambda: topic.wanted)  # once the listener has heard
+                asked.clear()
+                assert all(topic.wanted for _ in range(100)) and asked == []
             subscriber.undeclare()
             assert _within(5.0, lambda: not topic.has_subscribers)
             assert not topic.wanted
