@@ -173,8 +173,12 @@ def test_a_seeded_demonstration_records_the_same_states_as_in_one_process(
     assert np.array_equal(a.positions, b.positions)
     assert np.array_equal(a.forces_base, b.forces_base)
     events = "tether/panda/events"
-    # The switch to teach mode too; on a difference, the failure names the events.
-    assert one.counts[events] == split.counts[events], (_events(one.path), _events(split.path))
+    if one.counts[events] != split.counts[events]:  # the switch to teach mode too
+        listed = {name: _events(path) for name, path in (("one", one.path), ("split", split.path))}
+        pytest.fail(  # in full: an assertion's message would be cut short
+            "the recordings' events differ:\n"
+            + "\n".join(f"{name}: {e}" for name, got in listed.items() for e in got)
+        )
 
 
 def _events(path: Path) -> list[tuple[float, str, str]]:
