@@ -40,9 +40,7 @@ def measure_floor(seconds: float = 3.0, work_us: float = 150.0) -> dict[str, obj
         late += now - target > LATE_S
         periods[i] = now - last
         last = now
-        end = now + work_us * 1e-6
-        while time.perf_counter() < end:
-            pass
+        spin_until(now + work_us * 1e-6)  # the tick's work
     p = periods[1:]
     jitter = np.abs(p - PERIOD_S)
     return {
