@@ -5,8 +5,6 @@ on every tick."""
 from __future__ import annotations
 
 import socket
-import time
-from collections.abc import Callable
 
 import pytest
 
@@ -15,6 +13,7 @@ from controller.daemon.publishers import Topic
 from controller.daemon.recorder import Recordings
 from controller.protocol import tether_pb2 as pb
 from controller.transport import TransportConfig
+from tests.integration.conftest import wait_for
 
 KEY = "tether-test/matching/state"
 
@@ -23,15 +22,6 @@ def _free_endpoint() -> str:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
-
-
-def _within(seconds: float, condition: Callable[[], bool]) -> bool:
-    deadline = time.monotonic() + seconds
-    while not condition():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
 
 
 def test_a_topic_is_wanted_while_a_remote_subscriber_is_there(
@@ -46,7 +36,7 @@ def test_a_topic_is_wanted_while_a_remote_subscriber_is_there(
         try:
             assert not topic.wanted and not topic.has_subscribers
             subscriber = client.declare_subscriber(KEY, lambda sample: None)
-            assert _within(5.0, lambda: topic.has_subscribers)
+            wait_for(lambda: topic.has_subscribers, 5.0, "the subscriber seen")
             asked: list[object] = []
 
             def ask(publisher: object) -> bool:
@@ -55,11 +45,11 @@ def test_a_topic_is_wanted_while_a_remote_subscriber_is_there(
 
             with monkeypatch.context() as patch:
                 patch.setattr(publishers, "matched", ask)
-                assert _within(5.0, lambda: topic.wanted)  # once the listener has heard
+                wait_for(lambda: topic.wanted, 5.0, "the listener told")  # zenoh answers no
                 asked.clear()
                 assert all(topic.wanted for _ in range(100)) and asked == []
             subscriber.undeclare()
-            assert _within(5.0, lambda: not topic.has_subscribers)
+            wait_for(lambda: not topic.has_subscribers, 5.0, "the subscriber gone")
             assert not topic.wanted
         finally:
             topic.undeclare()
