@@ -251,7 +251,8 @@ class RingSkill:
         self._slots = DeviceClockSlots(SKILL_PERIOD_MS)
 
     def maybe_publish(self, time_s: float, plan: SkillPlan | None) -> None:
-        if plan is None or not self._slots.due(time_s):
+        due = self._slots.due(time_s)  # every tick, a skill or not: see DeviceClockSlots
+        if plan is None or not due:
             return
         live = plan.skill.live()
         if live is None:

@@ -210,7 +210,8 @@ class SkillPublisher:
         self._slots = DeviceClockSlots(SKILL_PERIOD_MS)
 
     def maybe_publish(self, time_s: float, plan: SkillPlan | None) -> None:
-        if plan is None or not self._slots.due(time_s) or not self.topic.wanted:
+        due = self._slots.due(time_s)  # every tick, a skill or not: see DeviceClockSlots
+        if plan is None or not due or not self.topic.wanted:
             return
         live = plan.skill.live()
         if live is not None:

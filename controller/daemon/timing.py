@@ -191,7 +191,9 @@ class DeviceClockSlots:
         self._ticks = 0  # loop ticks since the last slot taken
 
     def due(self, time_s: float) -> bool:
-        """Called once a tick: whether this tick's device time takes a slot."""
+        """Called once a tick, on every tick: whether this tick's device time takes a slot.
+        A caller that skips ticks (while it has nothing to publish) would make a later
+        start look like a device that skipped the boundary, and take a slot off it."""
         self._ticks += 1
         time_ms = round(time_s * 1000.0)
         if time_ms == self._last_ms:

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 
 from controller.daemon.events import REJECT_BURST, EventPublisher, Kind
-from controller.daemon.publishers import StatePublisher
+from controller.daemon.loop_process import RingSkill
+from controller.daemon.publishers import SkillPublisher, StatePublisher
+from controller.daemon.skills.base import LiveState
+from controller.daemon.skills.registry import SkillPlan
 from controller.daemon.timing import LATE_S, LoopTiming
+from controller.ipc import records
+from controller.ipc.ring import RecordRing
 from controller.protocol import pb
 from controller.streams import Event
 from drivers.arm import ArmState
@@ -105,3 +112,47 @@ def test_a_reset_soon_after_a_reset_publishes_its_first_slot() -> None:
     _publish_at(publisher, list(range(1, 16)))
     _publish_at(publisher, list(range(1, 12)))
     assert sink.times_s == [0.01, 0.01]
+
+
+class _LivePlan:
+    """A running skill plan as the skill publisher sees it."""
+
+    id, type_name = "live", "hybrid_automaton"
+
+    class skill:  # noqa: N801  # the plan's attribute
+        @staticmethod
+        def live() -> LiveState:
+            zero = np.zeros(3)
+            return LiveState(1, zero, zero, zero, np.zeros((0, 3)), 0)
+
+
+@pytest.mark.parametrize("layout", ["one", "split"])
+def test_a_skill_started_just_before_a_slot_waits_for_it(layout: str) -> None:
+    """The skill stream's slots run on every tick, a skill or not: a skill that starts
+    41 ms into the slot after the last one taken (by a skill before it) is first published
+    at the next boundary, 50 ms before the one after, not 9 ms. In one process the
+    publisher takes the slots; split, the loop process' ring writer."""
+    sink = _SkillSink()
+    ring = RecordRing.create(records.SKILL, 64)
+    publisher = SkillPublisher(sink) if layout == "one" else RingSkill(ring)
+    plan = cast(SkillPlan, _LivePlan())
+    for ms in range(1, 1000):
+        running = ms <= 100 or ms >= 191  # one skill to 100 ms, the next from 191 ms
+        publisher.maybe_publish(ms / 1000.0, plan if running else None)
+    out = np.zeros(64, records.SKILL)
+    count = ring.reader(from_start=True).read(out).count
+    times_s = sink.times_s or out["time_s"][:count].tolist()
+    ring.close()
+    ring.unlink()
+    assert np.all(np.diff(times_s[2:]) == pytest.approx(0.05))
+    assert times_s[:3] == pytest.approx([0.05, 0.1, 0.2])
+
+
+class _SkillSink:
+    wanted = True
+
+    def __init__(self) -> None:
+        self.times_s: list[float] = []
+
+    def put(self, data: bytes, log_ns: int) -> None:
+        self.times_s.append(pb.SkillState.FromString(data).header.time_s)
