@@ -888,7 +888,11 @@ class ControlLoop:
         self.safety.reset()
         self.watchdog.disarm()
         self._bind_frames()
-        self._q_nominal = self.arm.read_state().q.copy()
+        state = self.arm.read_state()
+        self._q_nominal = state.q.copy()
+        # The device clock may have been reset with the world: what is told from here on
+        # (the hold below, a mode the caller switches to next) carries the new world's time.
+        self.now_s = state.time_s
         self._sample = None
         self.tick = None
         self._skip_rest = True

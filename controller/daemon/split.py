@@ -445,15 +445,16 @@ class LoopProcess:
                 return
             self._publish_late_events()
 
-    def _catch_up_events(self, sent: int, published: int) -> None:
-        """Before an action at a state record (a recording's stop at a device time): wait,
-        CATCH_UP_S at most, for the ``sent`` events the loop had sent when it wrote the
-        record, and publish those due before it (the first ``published`` records'). The
+    def _catch_up_events(self, sent: int, due: Callable[[EventRecord], bool]) -> None:
+        """Before an action at a state record (a recording's start at a new world, its stop
+        at a device time): wait, CATCH_UP_S at most, for the ``sent`` events the loop had
+        sent when it wrote the record, and publish those ``due`` before the action. The
         events come on a pipe of their own and the states on the ring, and a loaded host
-        can hold the pipe back past the stop: the recording would lose its last events."""
+        can hold the pipe back past the record: which events a recording holds would then
+        depend on the host's load."""
         with self._published:
             self._published.wait_for(lambda: self._events_received >= sent, CATCH_UP_S)
-        self._publish_due_events(published)
+        self._publish_queued(lambda _, event: due(event))
 
     def _publish_late_events(self) -> None:
         """The events that waited for the publisher longer than CATCH_UP_S, oldest first."""
@@ -558,11 +559,12 @@ class LoopProcess:
         self.active_skill = get_text(v.active_skill)
         if self._timed:  # rare: only a stop of a recording at a device time waits here
             due = self._due(v.time_s)
-            if due:
-                self._catch_up_events(v.events, index)
+            if due:  # the events of the records before this one
+                self._catch_up_events(v.events, lambda event: event[6] <= index)
             for action in due:
                 action()
-        if v.world > self._world_seen:
+        if v.world > self._world_seen:  # the old world's events, then the new one's actions
+            self._catch_up_events(v.events, lambda event: event[5] < v.world)
             self._new_world(v.world)
         if self.wrench_pub is not None and v.ft_valid and v.ft_sequence != last_ft:
             last_ft = v.ft_sequence

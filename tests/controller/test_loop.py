@@ -325,3 +325,19 @@ def test_a_posture_outside_the_joint_limits_or_of_six_joints_is_refused_naming_i
         build_skill({"type": "hold_at_pose", "posture_rad": q[:6]})
     assert short.value.field.startswith("posture_rad")
     assert sim.mode is Mode.HOLD
+
+
+def test_what_is_told_after_a_resync_carries_the_new_worlds_time(
+    mock: tuple[Harness, MockForceTorque],
+) -> None:
+    """A backend that resets its world puts the device clock back: the resync's hold and
+    the mode asked for next are stamped on the new clock, not the old world's last tick."""
+    harness, _ = mock
+    harness.step(100)
+    assert harness.loop.now_s > 0.09
+    harness.loop.arm._time = 0.0  # type: ignore[attr-defined]  # the world reset its clock
+    harness.loop.resync("world reset")
+    harness.loop.request_mode(Mode.TEACH)
+    told = harness.events("MODE_CHANGED")[-2:]
+    assert [e.message for e in told] == ["hold -> hold (world reset)", "hold -> teach (requested)"]
+    assert [e.time_s for e in told] == [0.0, 0.0]

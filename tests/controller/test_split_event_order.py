@@ -1,6 +1,7 @@
-"""The I/O process' side of the split: a recording stopped at a device time holds every
-event the loop sent before that time, even when the events' pipe lags behind the states'
-ring (a loaded host), as in one process."""
+"""The I/O process' side of the split: a recording started at a new world holds that world's
+events and none of the old one's, and one stopped at a device time holds every event the
+loop sent before that time, even when the events' pipe lags behind the states' ring (a
+loaded host), as in one process."""
 
 from __future__ import annotations
 
@@ -56,9 +57,10 @@ def io_side(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[split.LoopProcess
     io._release_rings()
 
 
-def _record(time_s: float, events_sent: int) -> np.void:
+def _record(time_s: float, events_sent: int, world: int = 0) -> np.void:
     batch = np.zeros(1, records.STATE)
     batch["time_s"], batch["ee_pose"], batch["events"] = time_s, np.eye(4), events_sent
+    batch["world"] = world
     record: np.void = batch[0]
     return record
 
@@ -74,12 +76,45 @@ def test_a_timed_stop_waits_for_the_events_sent_before_its_record(
     io._publish_state(_record(0.999, 0), -1, 0)
     assert published_at_stop == []  # not due yet
 
-    def send_late() -> None:  # the event of tick 1, sent before record 2, 50 ms late
-        time.sleep(0.05)
-        loop.send(("event", (0, "demonstrator", "released the knob", {}, 0.9995, 0, 2)))
-
-    sender = threading.Thread(target=send_late)
-    sender.start()
+    # The event of tick 1, sent before record 2.
+    sender = _send_late(loop, (0, "demonstrator", "released the knob", {}, 0.9995, 0, 2))
     io._publish_state(_record(1.0, 1), -1, 2)  # the stop's record: one event was sent
     sender.join()
     assert published_at_stop == [["released the knob"]]
+
+
+def _send_late(loop: Connection, *events: tuple[Any, ...]) -> threading.Thread:
+    """Send ``events`` on the pipe 50 ms from now."""
+
+    def send() -> None:
+        time.sleep(0.05)
+        for event in events:
+            loop.send(("event", event))
+
+    sender = threading.Thread(target=send)
+    sender.start()
+    return sender
+
+
+def test_a_new_worlds_action_comes_after_the_old_worlds_events_and_before_its_own(
+    io_side: tuple[split.LoopProcess, Connection],
+) -> None:
+    """The resync's hold is the old world's last word, the switch to teach mode the new
+    one's first: a recording started at the new world holds the second and not the first,
+    even when both come over the pipe after the new world's first record."""
+    io, loop = io_side
+    events = io._events
+    assert isinstance(events, _Events)
+    io._publish_state(_record(2.4, 0, world=1), -1, 0)
+    published_at_start: list[list[str]] = []
+    io.before_next_world(lambda: published_at_start.append(list(events.messages)))
+    sender = _send_late(
+        loop,
+        (0, "mode", "hold -> hold (reset)", {}, 0.0, 1, 2),
+        (0, "mode", "hold -> teach (requested)", {}, 0.0, 2, 2),
+    )
+    io._publish_state(_record(0.001, 2, world=2), -1, 1)  # the new world's first record
+    sender.join()
+    assert published_at_start == [["hold -> hold (reset)"]]
+    io._publish_due_events(2)
+    assert events.messages == ["hold -> hold (reset)", "hold -> teach (requested)"]

@@ -25,7 +25,7 @@ from tests.integration.conftest import PROCESSES, servo_to, settle, wait_event, 
 from tests.integration.test_crash import alive, children
 from tether.daemon_process import DaemonProcess
 from tether.demos.record import DAEMON_ARGS as DEMO_ARGS
-from tether.demos.record import record_demo
+from tether.demos.record import DemoSummary, record_demo
 
 SPLIT_ARGS = ["--backend", "sim", "--scene", "empty", "--pace", "realtime", "--camera-hz", "5"]
 SPLIT_ARGS += ["--processes", "split"]
@@ -161,24 +161,34 @@ def test_a_seeded_demonstration_records_the_same_states_as_in_one_process(
 ) -> None:
     """The sim's scene load and demonstration through the loop process: the recording
     begins with the reset scene, as in one process, so a seeded one holds the very same
-    states (bit for bit) and the same events."""
-    one = record_demo(DEMO_SCENE, "expert", tmp_path / "one.mcap", seed=5)
-    args = [*DEMO_ARGS, "--processes", "split", "--camera-hz", "5"]
-    with DaemonProcess([*args, "--record-dir", str(tmp_path / "split")]) as daemon:
-        with TetherClient(transport=daemon.transport, name="split-demo") as c:
-            split = record_demo(DEMO_SCENE, "expert", tmp_path / "split.mcap", seed=5, client=c)
+    states (bit for bit) and the same events at the same device times, however the host's
+    load delays the loop process' events pipe."""
+    one, split = (_record_demo(tmp_path, processes) for processes in ("one", "split"))
     assert one.opened and split.opened
     a, b = load_demonstration(one.path), load_demonstration(split.path)
     assert np.array_equal(a.times_s, b.times_s) and a.times_s[0] == pytest.approx(0.01)
     assert np.array_equal(a.positions, b.positions)
     assert np.array_equal(a.forces_base, b.forces_base)
-    events = "tether/panda/events"
-    if one.counts[events] != split.counts[events]:  # the switch to teach mode too
-        listed = {name: _events(path) for name, path in (("one", one.path), ("split", split.path))}
+    listed = {name: _events(s.path) for name, s in (("one", one), ("split", split))}
+    # The recorder's own word comes from the I/O side, at the newest state it published.
+    told = {name: [e for e in got if e[1] != "recorder"] for name, got in listed.items()}
+    if told["one"] != told["split"]:
         pytest.fail(  # in full: an assertion's message would be cut short
             "the recordings' events differ:\n"
             + "\n".join(f"{name}: {e}" for name, got in listed.items() for e in got)
         )
+    assert [e[1] for e in listed["split"]].count("recorder") == 1
+    # Teach mode began with the reset world, before its first recorded state.
+    teach = [e[0] for e in told["one"] if e[1:] == ("mode", "hold -> teach (requested)")]
+    assert len(teach) == 1 and teach[0] < a.times_s[0]
+
+
+def _record_demo(tmp_path: Path, processes: str) -> DemoSummary:
+    """The seeded demonstration of ``DEMO_SCENE``, recorded by a daemon of ``processes``."""
+    args = [*DEMO_ARGS, "--processes", processes, "--camera-hz", "5"]
+    with DaemonProcess([*args, "--record-dir", str(tmp_path / processes)]) as daemon:
+        with TetherClient(transport=daemon.transport, name=f"{processes}-demo") as c:
+            return record_demo(DEMO_SCENE, "expert", tmp_path / f"{processes}.mcap", 5, client=c)
 
 
 def _events(path: Path) -> list[tuple[float, str, str]]:
