@@ -6,4 +6,5 @@ TETHER_EXTRAS="${TETHER_EXTRAS:-dev,real,cluster,view,vision}" bash scripts/inst
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 .venv/bin/ruff check .
 .venv/bin/mypy
-.venv/bin/python -m pytest -q "$@"
+# The slowest tests are named at the end: what to look at when the suite grows long.
+.venv/bin/python -m pytest -q --durations=30 "$@"
