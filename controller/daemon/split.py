@@ -445,16 +445,15 @@ class LoopProcess:
                 return
             self._publish_late_events()
 
-    def _catch_up_events(self, sent: int, due: Callable[[EventRecord], bool]) -> None:
+    def _wait_for_events(self, sent: int) -> None:
         """Before an action at a state record (a recording's start at a new world, its stop
         at a device time): wait, CATCH_UP_S at most, for the ``sent`` events the loop had
-        sent when it wrote the record, and publish those ``due`` before the action. The
-        events come on a pipe of their own and the states on the ring, and a loaded host
-        can hold the pipe back past the record: which events a recording holds would then
-        depend on the host's load."""
+        sent when it wrote the record, so that the caller publishes those due before the
+        action. The events come on a pipe of their own and the states on the ring, and a
+        loaded host can hold the pipe back past the record: which events a recording holds
+        would then depend on the host's load."""
         with self._published:
             self._published.wait_for(lambda: self._events_received >= sent, CATCH_UP_S)
-        self._publish_queued(lambda _, event: due(event))
 
     def _publish_late_events(self) -> None:
         """The events that waited for the publisher longer than CATCH_UP_S, oldest first."""
@@ -560,11 +559,13 @@ class LoopProcess:
         if self._timed:  # rare: only a stop of a recording at a device time waits here
             due = self._due(v.time_s)
             if due:  # the events of the records before this one
-                self._catch_up_events(v.events, lambda event: event[6] <= index)
+                self._wait_for_events(v.events)
+                self._publish_due_events(index)
             for action in due:
                 action()
         if v.world > self._world_seen:  # the old world's events, then the new one's actions
-            self._catch_up_events(v.events, lambda event: event[5] < v.world)
+            self._wait_for_events(v.events)
+            self._publish_queued(lambda _, event: event[5] < v.world)
             self._new_world(v.world)
         if self.wrench_pub is not None and v.ft_valid and v.ft_sequence != last_ft:
             last_ft = v.ft_sequence
