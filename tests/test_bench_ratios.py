@@ -3,11 +3,16 @@ own latency, and the daemon's numbers set over them and over the host floor."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+import threading
 import time
 
 from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
 from tether.bench.rig_tick import PHASES, _measure, measure_rig_tick
+from tether.bench.slot_counter import SlotCounter
 from tether.bench.transport_floor import LOOP_PERIOD_US, measure_transport_floor
 
 
@@ -79,3 +84,39 @@ def test_latency_ratios_are_the_daemons_numbers_over_the_transport_floor() -> No
     }
     # No twist applied (none timed): no command ratio rather than a crash.
     assert latency_ratios(state, {"p99": None}, floor)["command_p99_over_floor_p99"] is None
+
+
+def test_the_lone_counter_counts_its_seconds_in_a_process_of_its_own() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "tether.bench.slot_counter", "0.5"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    )
+    report = json.loads(done.stdout)
+    assert 450 <= report["slots"] <= 700  # 0.5 s of 1 ms slots (the timer may end it late)
+    assert 0 < report["kept"] <= report["slots"]
+
+
+def test_a_counter_loses_the_slots_a_thread_holding_the_interpreter_lock_takes() -> None:
+    counter = SlotCounter()
+    thread = threading.Thread(target=counter.run)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.05)  # this thread gives the lock up every 50 ms at most
+    try:
+        thread.start()
+        time.sleep(0.1)
+        before = counter.report()
+        end = time.perf_counter() + 0.3
+        while time.perf_counter() < end:  # pure Python: it holds the lock
+            pass
+        after = counter.report()
+    finally:
+        sys.setswitchinterval(interval)
+        counter.stop()
+        thread.join()
+    slots = int(after["slots"]) - int(before["slots"])
+    kept = int(after["kept"]) - int(before["kept"])
+    assert slots >= 250  # the schedule went on through the 0.3 s
+    assert kept <= 0.1 * slots  # but woke in time only where it got the lock, some 6 times

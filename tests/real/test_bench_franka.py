@@ -17,3 +17,5 @@ def test_the_daemon_bench_reports_the_bare_loop_on_the_same_server(franky_sim: F
     assert through is not None and through["ticks"] > 0
     assert 0.0 < through["command_success_rate"] <= 1.0
     assert result["counter"]["slots"] > 0
+    lone = result["lone_counter"]  # the host's reference, over the same second
+    assert 900 <= lone["slots"] <= 1500 and 0 < lone["kept"] <= lone["slots"]

@@ -6,9 +6,11 @@ it afterwards (it needs the ``real`` extra)."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -23,6 +25,7 @@ from controller.daemon.split import LoopProcess
 from controller.transport import TransportConfig
 from drivers.franka.arm import FrankaArm
 from drivers.franka.bench import run_hold_benchmark
+from tether.bench.slot_counter import SlotCounter
 from tether.daemon_process import free_endpoint
 
 FRANKY_SIM_PORT = 1337  # libfranka's command port, which franky-sim serves
@@ -78,7 +81,9 @@ def run_franka_daemon_bench(
     """The franka backend through the daemon (``--processes one`` or ``split``), holding,
     with a 1 kHz counter thread in the daemon's own process: the share of its 1 ms slots it
     kept says how much of the interpreter lock the loop leaves to the daemon's other
-    threads (in one process, pylibfranka holds it inside ``read_once``).
+    threads (in one process, pylibfranka holds it inside ``read_once``). ``lone_counter``
+    is the same counter over the same seconds alone in a process of its own: what the host
+    itself leaves a 1 kHz thread, with the server, the loop and the daemon beside it.
 
     ``bare_loop`` is the reference from the same run: the same server held for
     ``BARE_SECONDS`` by a lone loop with nothing of the daemon around it (on a small host
@@ -118,13 +123,28 @@ def _hold_through_daemon(config: DaemonConfig, seconds: float) -> dict[str, Any]
         counter.stop()
         daemon.stop()
 
+    # The same counter alone in a process of its own, over the same seconds: what the host
+    # leaves a 1 kHz thread, beside what the daemon's process leaves it.
+    lone = subprocess.Popen(
+        [sys.executable, "-m", "tether.bench.slot_counter", str(seconds)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         threading.Thread(target=counter.run, name="counter", daemon=True).start()
         threading.Timer(seconds, finish).start()
         daemon.run()  # on this (the main) thread, as `tether controller` does
     finally:
         daemon.close()
-    return {"counter": counter.report(), **report}
+        out, _ = lone.communicate(timeout=seconds + 30)
+    kept, lone_kept = counter.report(), json.loads(out)
+    over = kept["kept_fraction"] / lone_kept["kept_fraction"] if lone_kept["kept"] else None
+    return {
+        "counter": kept,
+        "lone_counter": lone_kept,
+        "counter_over_lone": None if over is None else round(over, 3),
+        **report,
+    }
 
 
 def _arm_report(daemon: Daemon) -> dict[str, Any] | None:
@@ -135,38 +155,3 @@ def _arm_report(daemon: Daemon) -> dict[str, Any] | None:
         return report
     arm = daemon.devices.arm
     return asdict(arm.loop_report()) if isinstance(arm, FrankaArm) else None
-
-
-class SlotCounter:
-    """A thread's 1 kHz schedule: it sleeps to each 1 ms slot and counts the slots it woke
-    within (a slot it overran is lost, and the schedule moves on)."""
-
-    PERIOD_S = 0.001
-
-    def __init__(self) -> None:
-        self._stopping = threading.Event()
-        self.kept = 0
-        self.slots = 0
-
-    def run(self) -> None:
-        began = time.perf_counter()
-        slot = 0
-        while not self._stopping.is_set():
-            slot += 1
-            due = began + slot * self.PERIOD_S
-            delay = due - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            late = time.perf_counter() - due
-            if late < self.PERIOD_S:
-                self.kept += 1
-            else:  # overran: the slots it slept through are lost
-                slot += int(late / self.PERIOD_S)
-            self.slots = slot
-
-    def stop(self) -> None:
-        self._stopping.set()
-
-    def report(self) -> dict[str, float | int]:
-        kept = self.kept / self.slots if self.slots else float("nan")
-        return {"slots": self.slots, "kept": self.kept, "kept_fraction": round(kept, 4)}
