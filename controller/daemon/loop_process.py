@@ -37,7 +37,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, is_dataclass
 from multiprocessing.connection import Connection
 from queue import SimpleQueue
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -272,6 +272,18 @@ class RingSkill:
         self._ring.write(r)
 
 
+class EventRecord(NamedTuple):
+    """An event as the loop process sends it to the I/O process on the events pipe."""
+
+    kind: int
+    source: str
+    message: str
+    details: dict[str, Any]
+    time_s: float  # device time [s]
+    world: int  # the world count it was published in (``RingState.world``)
+    mark: int  # the state records written once its tick's is
+
+
 class PipeEvents:
     """``ports.EventOutput``: events queued for the forwarder thread, which sends them to the
     I/O process (the loop never waits on a pipe). Rejections keep the same budget here as
@@ -304,7 +316,8 @@ class PipeEvents:
         when = self._clock() if time_s is None else time_s
         on_tick = threading.get_ident() == self.loop_thread
         mark = self.written() + (1 if on_tick else 0)
-        event = (int(kind), source, message, dict(details or {}), when, self.world(), mark)
+        details = dict(details or {})
+        event = EventRecord(int(kind), source, message, details, when, self.world(), mark)
         with self._sending:  # any thread may publish: the count is of events queued
             self.queue.put(("event", event))
             self.sent += 1

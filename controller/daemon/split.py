@@ -50,7 +50,7 @@ import numpy as np
 from controller.daemon.camera import CAMERA_START_S
 from controller.daemon.events import EventPublisher, Kind
 from controller.daemon.loop import MAX_TIMED, LoopError
-from controller.daemon.loop_process import Hello, LoopSettings, StartCamera
+from controller.daemon.loop_process import EventRecord, Hello, LoopSettings, StartCamera
 from controller.daemon.loop_requests import Describe
 from controller.daemon.modes import Mode
 from controller.daemon.ports import ReceivedStop, ReceivedTwist
@@ -86,11 +86,6 @@ START_TIMEOUT_S = 120.0
 REPLY_MARGIN_S = 2.0
 #: How long the loop process gets to hold and end control after it is asked to [s].
 STOP_TIMEOUT_S = 5.0
-
-
-#: An event from the loop process: kind, source, message, details, device time [s], world
-#: count, mark (the state records through its tick).
-EventRecord = tuple[int, str, str, dict[str, Any], float, int, int]
 
 
 class LoopProcessError(RuntimeError):
@@ -462,7 +457,7 @@ class LoopProcess:
 
     def _publish_due_events(self, published: int) -> None:
         """The events whose tick's state records are among the first ``published``."""
-        self._publish_queued(lambda _, event: event[6] <= published)
+        self._publish_queued(lambda _, event: event.mark <= published)
 
     def _publish_queued(self, due: Callable[[float, EventRecord], bool]) -> None:
         """Take the queued events from the oldest while ``due(arrival, event)``, and publish
@@ -475,10 +470,11 @@ class LoopProcess:
             self._publish_event(value)
 
     def _publish_event(self, value: EventRecord) -> None:
-        kind, source, message, details, time_s, world, _ = value
-        if world > self._world_seen:  # the event left after a resync its state records show
-            self._new_world(world)
-        self._events.publish(kind, source, message, details, time_s=time_s)
+        if value.world > self._world_seen:  # it left after a resync its state records show
+            self._new_world(value.world)
+        self._events.publish(
+            value.kind, value.source, value.message, value.details, time_s=value.time_s
+        )
 
     def _watch(self) -> None:
         """Wait for the loop process to end; if nobody asked it to, say so and stop."""

@@ -17,7 +17,7 @@ import pytest
 
 from controller.daemon import split
 from controller.daemon.devices import DeviceChoice
-from controller.daemon.loop_process import LoopSettings
+from controller.daemon.loop_process import EventRecord, LoopSettings
 from controller.daemon.publishers import StatePublisher
 from controller.daemon.safety import SafetyConfig
 from controller.ipc import records
@@ -77,13 +77,13 @@ def test_a_timed_stop_waits_for_the_events_sent_before_its_record(
     assert published_at_stop == []  # not due yet
 
     # The event of tick 1, sent before record 2.
-    sender = _send_late(loop, (0, "demonstrator", "released the knob", {}, 0.9995, 0, 2))
+    sender = _send_late(loop, EventRecord(0, "demonstrator", "released the knob", {}, 0.9995, 0, 2))
     io._publish_state(_record(1.0, 1), -1, 2)  # the stop's record: one event was sent
     sender.join()
     assert published_at_stop == [["released the knob"]]
 
 
-def _send_late(loop: Connection, *events: tuple[Any, ...]) -> threading.Thread:
+def _send_late(loop: Connection, *events: EventRecord) -> threading.Thread:
     """Send ``events`` on the pipe 50 ms from now."""
 
     def send() -> None:
@@ -110,8 +110,8 @@ def test_a_new_worlds_action_comes_after_the_old_worlds_events_and_before_its_ow
     io.before_next_world(lambda: published_at_start.append(list(events.messages)))
     sender = _send_late(
         loop,
-        (0, "mode", "hold -> hold (reset)", {}, 0.0, 1, 2),
-        (0, "mode", "hold -> teach (requested)", {}, 0.0, 2, 2),
+        EventRecord(0, "mode", "hold -> hold (reset)", {}, 0.0, 1, 2),
+        EventRecord(0, "mode", "hold -> teach (requested)", {}, 0.0, 2, 2),
     )
     io._publish_state(_record(0.001, 2, world=2), -1, 1)  # the new world's first record
     sender.join()
