@@ -67,6 +67,7 @@ from controller.daemon.safety import SafetyMonitor
 from controller.daemon.services import Services
 from controller.daemon.skills.registry import skill_types
 from controller.daemon.split import LoopProcess, RingCamera
+from controller.daemon.timing import CommandArrivals
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.topics import TOPIC_TYPES
 from controller.protocol.wire import PROTOCOL as VERSION
@@ -123,6 +124,8 @@ class Daemon:
         self._host: LoopHost | None = None
         #: (objects freed, seconds taken) of the janitor's recent collections.
         self.collections: deque[tuple[int, float]] = deque(maxlen=16)
+        #: Twists' stamp-to-arrival latencies (split only: one process polls zenoh).
+        self.command_arrivals: CommandArrivals | None = None
         self.started_at = time.time()
 
     # -- start-up -----------------------------------------------------------------------------
@@ -222,11 +225,15 @@ class Daemon:
             cfg.default_deadline_s,
         )
 
+        arrivals = self.command_arrivals = CommandArrivals()
+
         def on_twist(sample: zenoh.Sample) -> None:
             received = received_twist(sample, *limits)
             if received.refusal is not None:
                 self.events.reject("cmd/twist", received.refusal.field, received.refusal.reason)
                 return
+            assert received.target is not None
+            arrivals.arrived(received.target.stamp_ns)
             loop.send_twist(received)
             if self.recordings.active:
                 self.recordings.offer(keys.cmd_twist, received.payload, self._device_ns())

@@ -175,6 +175,9 @@ class Services:
         if report["late_fraction"] is not None:
             reply.late_fraction = float(report["late_fraction"])
             reply.late_ticks = int(report["late_ticks"])
+        if daemon.command_arrivals is not None:
+            arrivals = daemon.command_arrivals.report(reset=request.reset)
+            reply.command_arrival_us.CopyFrom(_percentiles(arrivals))
         return reply
 
     # -- motion -------------------------------------------------------------------------------

@@ -149,6 +149,26 @@ class LoopTiming:
         }
 
 
+class CommandArrivals:
+    """How long after its stamp each twist reached the daemon's subscriber (the I/O process
+    of the split layout): the transport's share of ``command_latency_us``. The rest of
+    that is the wait for the loop's next tick and the tick's work up to ``write_once``.
+    Added to on zenoh's callback thread; reported off it."""
+
+    def __init__(self) -> None:
+        self._latencies = _Ring(8192)
+
+    def arrived(self, stamp_ns: int) -> None:
+        self._latencies.add((time.time_ns() - stamp_ns) * 1e-9)
+
+    def report(self, reset: bool = False) -> dict[str, float | None]:
+        latencies = self._latencies.snapshot()
+        out = _percentiles(latencies, 1e6) | {"count": self._latencies.count}
+        if reset:
+            self._latencies.clear()
+        return out
+
+
 class Pacer:
     """Paces a loop at ``period_s`` on the wall clock when nothing else does (the arm on its
     brakes after a reflex). Sleeps, then spins the last ``spin_s``: sleep alone wakes late on

@@ -357,7 +357,7 @@ class Percentiles(_message.Message):
     def __init__(self, p50: _Optional[float] = ..., p99: _Optional[float] = ..., max: _Optional[float] = ..., count: _Optional[int] = ...) -> None: ...
 
 class StatsReply(_message.Message):
-    __slots__ = ("ticks", "window_s", "paced", "period_us", "jitter_us", "late_fraction", "late_ticks", "long_periods", "resyncs", "work_us", "overruns", "command_latency_us", "rss_mb", "peak_rss_mb", "recordings", "published", "events", "cycle_collections")
+    __slots__ = ("ticks", "window_s", "paced", "period_us", "jitter_us", "late_fraction", "late_ticks", "long_periods", "resyncs", "work_us", "overruns", "command_latency_us", "rss_mb", "peak_rss_mb", "recordings", "published", "events", "cycle_collections", "command_arrival_us")
     class PublishedEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -383,6 +383,7 @@ class StatsReply(_message.Message):
     PUBLISHED_FIELD_NUMBER: _ClassVar[int]
     EVENTS_FIELD_NUMBER: _ClassVar[int]
     CYCLE_COLLECTIONS_FIELD_NUMBER: _ClassVar[int]
+    COMMAND_ARRIVAL_US_FIELD_NUMBER: _ClassVar[int]
     ticks: int
     window_s: float
     paced: bool
@@ -401,7 +402,8 @@ class StatsReply(_message.Message):
     published: _containers.ScalarMap[str, int]
     events: int
     cycle_collections: _containers.RepeatedCompositeFieldContainer[Collection]
-    def __init__(self, ticks: _Optional[int] = ..., window_s: _Optional[float] = ..., paced: _Optional[bool] = ..., period_us: _Optional[_Union[Percentiles, _Mapping]] = ..., jitter_us: _Optional[_Union[Percentiles, _Mapping]] = ..., late_fraction: _Optional[float] = ..., late_ticks: _Optional[int] = ..., long_periods: _Optional[int] = ..., resyncs: _Optional[int] = ..., work_us: _Optional[_Union[Percentiles, _Mapping]] = ..., overruns: _Optional[int] = ..., command_latency_us: _Optional[_Union[Percentiles, _Mapping]] = ..., rss_mb: _Optional[float] = ..., peak_rss_mb: _Optional[float] = ..., recordings: _Optional[_Iterable[_Union[RecordingStatus, _Mapping]]] = ..., published: _Optional[_Mapping[str, int]] = ..., events: _Optional[int] = ..., cycle_collections: _Optional[_Iterable[_Union[Collection, _Mapping]]] = ...) -> None: ...
+    command_arrival_us: Percentiles
+    def __init__(self, ticks: _Optional[int] = ..., window_s: _Optional[float] = ..., paced: _Optional[bool] = ..., period_us: _Optional[_Union[Percentiles, _Mapping]] = ..., jitter_us: _Optional[_Union[Percentiles, _Mapping]] = ..., late_fraction: _Optional[float] = ..., late_ticks: _Optional[int] = ..., long_periods: _Optional[int] = ..., resyncs: _Optional[int] = ..., work_us: _Optional[_Union[Percentiles, _Mapping]] = ..., overruns: _Optional[int] = ..., command_latency_us: _Optional[_Union[Percentiles, _Mapping]] = ..., rss_mb: _Optional[float] = ..., peak_rss_mb: _Optional[float] = ..., recordings: _Optional[_Iterable[_Union[RecordingStatus, _Mapping]]] = ..., published: _Optional[_Mapping[str, int]] = ..., events: _Optional[int] = ..., cycle_collections: _Optional[_Iterable[_Union[Collection, _Mapping]]] = ..., command_arrival_us: _Optional[_Union[Percentiles, _Mapping]] = ...) -> None: ...
 
 class Collection(_message.Message):
     __slots__ = ("freed", "ms")

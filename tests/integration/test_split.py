@@ -126,6 +126,22 @@ def test_a_garbled_twist_is_rejected_by_name_and_the_loop_ticks_on(
     assert client.stats().ticks > before
 
 
+def test_stats_part_a_twist_s_latency_into_its_arrival_and_the_rest(
+    client: TetherClient,
+) -> None:
+    settle(client)
+    client.stats(reset=True)
+    with client.twist_streamer() as twists:
+        for _ in range(50):
+            twists.send([0.0] * 6)
+            time.sleep(0.004)
+    time.sleep(0.1)
+    stats = client.stats()
+    arrival, applied = stats.command_arrival_us, stats.command_latency_us
+    assert arrival.count == 50  # each twist, as the I/O process took it off zenoh
+    assert 0 < arrival.p50 < applied.p50  # then the wait for the tick, and the tick's work
+
+
 def test_a_recording_holds_state_events_and_the_commands(
     client: TetherClient, split: DaemonProcess, tmp_path: Path
 ) -> None:

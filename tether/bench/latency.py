@@ -78,6 +78,8 @@ def run_latency_bench(
         "seconds": seconds,
         "state_latency_us": state,
         "command_latency_us": command,
+        # Of it, the stamp to the I/O process' subscriber (split only): the transport's share.
+        "command_arrival_us": report.get("command_arrival_us"),
         "twists_sent": sent,
         "loop_period_us": report["period_us"],
         "processes": processes,
