@@ -28,7 +28,9 @@ only for ``--cluster``.
 from __future__ import annotations
 
 import atexit
+import logging
 import os
+import shutil
 import tempfile
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -46,6 +48,10 @@ from experiments.runner import run_one as _run_one
 MAX_RETRIES = 3
 #: ``--cluster local``: a Ray instance of this host's own, started for the run.
 LOCAL = "local"
+#: How long the workers get to close their daemons at the end of a run [s].
+CLOSE_TIMEOUT_S = 60.0
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -98,15 +104,24 @@ class _TrialActor:
 
     def __init__(self, box: list[Any], factory: WorkerFactory) -> None:
         shipment: Shipment = ray.get(box[0])
-        paths = shipment.unpack(Path(tempfile.mkdtemp(prefix="tether-shipped-")))
+        self._shipped = Path(tempfile.mkdtemp(prefix="tether-shipped-"))
+        paths = shipment.unpack(self._shipped)
         self.worker = factory(os.getpid(), paths=paths)
-        atexit.register(self.worker.close)
+        self._closed = False
+        atexit.register(self.close)  # should the driver not get to it
 
     def run(self, spec: TrialSpec, ledger: Any) -> TrialResult:
         ray.get(ledger.started.remote(spec.index, os.getpid()))
         result = _run_one(self.worker, spec)
         ledger.done.remote(spec.index)
         return result
+
+    def close(self) -> None:
+        """Close the worker (its daemon) and drop the files shipped to it."""
+        if not self._closed:
+            self._closed = True
+            self.worker.close()
+            shutil.rmtree(self._shipped, ignore_errors=True)
 
 
 @dataclass
@@ -175,12 +190,13 @@ def run_on_cluster(
             to find the process running a trial).
     """
     joined = connect(address, cpus)
+    actors: list[Any] = []
     try:
         box = [ray.put(Shipment.read(files))]
         ledger = _Ledger.remote()  # type: ignore[attr-defined]
         began = time.perf_counter()
         restarts = {"max_restarts": MAX_RETRIES, "max_task_retries": MAX_RETRIES}
-        actors = [
+        actors += [
             _TrialActor.options(**restarts).remote(box, factory)  # type: ignore[attr-defined]
             for _ in range(min(len(specs), cluster_cpus()))
         ]
@@ -211,5 +227,15 @@ def run_on_cluster(
             len({pid for p in attempts.values() for pid in p}),
         )
     finally:
+        _close(actors)
         if joined:
             ray.shutdown()
+
+
+def _close(actors: Sequence[Any]) -> None:
+    """Close each actor's worker and drop its files, on whichever host it runs: left to
+    Ray's own end of the actors, the files stayed behind."""
+    try:
+        ray.get([actor.close.remote() for actor in actors], timeout=CLOSE_TIMEOUT_S)
+    except (ray.exceptions.RayError, TimeoutError) as exc:  # a worker lost for good
+        log.warning("closing the trial workers: %s", exc)

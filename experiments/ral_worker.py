@@ -7,6 +7,7 @@ the daemon as a user would, and asks the simulator's ground truth whether it ope
 from __future__ import annotations
 
 import json
+import shutil
 import tempfile
 import time
 from collections.abc import Mapping
@@ -128,3 +129,4 @@ class RalWorker:
             self.view.stop()
         self.client.close()
         self.daemon.stop()
+        shutil.rmtree(self.scenes, ignore_errors=True)  # the trials' scene files

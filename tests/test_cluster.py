@@ -12,6 +12,7 @@ import secrets
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -25,7 +26,7 @@ ray = pytest.importorskip("ray")
 from experiments.cluster import ClusterRun, Shipment, run_on_cluster  # noqa: E402
 from experiments.ral import LOCKS, Cell, ExperimentConfig, run_cells  # noqa: E402
 from experiments.ral_worker import RalWorker  # noqa: E402
-from experiments.runner import TrialSpec  # noqa: E402
+from experiments.runner import TrialResult, TrialSpec  # noqa: E402
 from tether.daemon_process import free_endpoint  # noqa: E402
 from tether.demos.record import record_demo  # noqa: E402
 
@@ -81,6 +82,31 @@ def test_a_shipment_unpacks_files_of_one_name_from_two_folders_apart(tmp_path: P
     local = Shipment.read(names).unpack(tmp_path / "here")
     assert [Path(local[n]).read_text() for n in names] == ["a", "b"]
     assert all(Path(p).is_relative_to(tmp_path / "here") for p in local.values())
+
+
+class _QuickWorker:
+    """A trial worker without a daemon: it opens every trial at once."""
+
+    def __init__(self, index: int, paths: Any = None) -> None:
+        self.paths = dict(paths or {})
+
+    def run(self, spec: TrialSpec) -> TrialResult:
+        assert Path(self.paths[str(POLICY)]).read_bytes() == POLICY.read_bytes()
+        return TrialResult(spec, True, 0.0)
+
+    def close(self) -> None:
+        pass
+
+
+def test_a_cluster_run_leaves_no_shipped_files_behind(head: str) -> None:
+    def shipped() -> set[Path]:
+        return set(Path(tempfile.gettempdir()).glob("tether-shipped-*"))
+
+    before = shipped()
+    specs = [TrialSpec(i, "policy", "latch_lock_1", "quick", i) for i in range(4)]
+    run = run_on_cluster(specs, _QuickWorker, [str(POLICY)], head)
+    assert [r.success for r in run.results] == [True] * 4
+    assert shipped() - before == set()  # each worker's copy of the files, dropped
 
 
 def _trials(result: Any) -> list[tuple[Any, ...]]:

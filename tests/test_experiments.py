@@ -15,6 +15,7 @@ import pytest
 from experiments import aug, aug_full, paper
 from experiments.ral import ended_otherwise
 from experiments.ral_methods import LearnedMethods
+from experiments.ral_worker import RalWorker
 from experiments.results import ExperimentResult, Row
 from experiments.runner import TrialResult, TrialSpec
 from experiments.scenes import trial_scene
@@ -152,3 +153,12 @@ def test_the_augmentation_experiments_are_the_paper_s_and_print_beside_it() -> N
     )
     assert "ral         latch_lock_2           demo lock 1        4/10     3/10" in result.table()
     assert result.to_json()["augmentation"] == {"latch_lock_1": {"hypotheses_tried": 4}}
+
+
+def test_a_trial_worker_drops_its_scene_files_when_closed() -> None:
+    policy = Path(__file__).parent / "real" / "data" / "latch_lock_1_policy.json"
+    worker = RalWorker(1, {}, {"default": str(policy)})
+    scenes = worker.scenes
+    (scenes / "a_trial.toml").write_text("")
+    worker.close()
+    assert not scenes.exists()

@@ -23,13 +23,18 @@ from tether.demos.record import record_demo
 def run_cluster_bench(trials: int = 30, jobs: int = 2, cluster: str = "local") -> dict[str, Any]:
     """``trials`` trials (as many on each of the five locks) on the pool, then on
     ``cluster``."""
+    if trials < len(LOCKS) or trials % len(LOCKS):
+        raise ValueError(f"--trials: {trials} is not a positive multiple of {len(LOCKS)}")
+    with tempfile.TemporaryDirectory(prefix="tether-bench-cluster-") as folder:
+        return _pool_against_cluster(Path(folder), trials, jobs, cluster)
+
+
+def _pool_against_cluster(out: Path, trials: int, jobs: int, cluster: str) -> dict[str, Any]:
+    """The bench in ``out``, which holds the demonstration and both runs' results."""
     import ray
 
     from experiments.cluster import connect
 
-    if trials < len(LOCKS) or trials % len(LOCKS):
-        raise ValueError(f"--trials: {trials} is not a positive multiple of {len(LOCKS)}")
-    out = Path(tempfile.mkdtemp(prefix="tether-bench-cluster-"))
     demo = out / "demo-latch_lock_1-forceful-0.mcap"
     if not record_demo("latch_lock_1", "forceful", demo, seed=0).opened:
         raise RuntimeError("the teacher did not open latch_lock_1; no demonstration")
