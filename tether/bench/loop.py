@@ -129,7 +129,7 @@ def run_loop_bench(
                 if record:
                     client.start_recording(path.name)
                 time.sleep(1.0)  # warm up: first ticks, first subscribers
-                client.stats(reset=True)
+                published0 = dict(client.stats(reset=True).published)
                 received0 = states.received
                 timeline = []
                 began = time.monotonic()
@@ -137,7 +137,9 @@ def run_loop_bench(
                     time.sleep(min(1.0, seconds - (time.monotonic() - began)))
                     timeline.append(round(_proc_memory_mb(daemon.pid)[0], 1))
                 elapsed = time.monotonic() - began
-                report = message_dict(client.stats())
+                stats = client.stats()
+                report = message_dict(stats)
+                frames = {k: v - published0.get(k, 0) for k, v in stats.published.items()}
                 received = states.received - received0
                 states.close()
                 recording = client.stop_recording(path.name) if record else None
@@ -171,6 +173,10 @@ def run_loop_bench(
             "file_mb": round(file_mb, 2),
         },
         "camera": camera,
+        # The frames the I/O process published in the window, per second, by topic.
+        "camera_rate_hz": {
+            topic: round(n / elapsed, 2) for topic, n in frames.items() if "camera" in topic
+        },
         "realtime_priority": realtime_priority,
         "processes": processes,
         "switch_interval_us": switch_interval_us,
