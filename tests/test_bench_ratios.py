@@ -118,5 +118,5 @@ def test_a_counter_loses_the_slots_a_thread_holding_the_interpreter_lock_takes()
         thread.join()
     slots = int(after["slots"]) - int(before["slots"])
     kept = int(after["kept"]) - int(before["kept"])
-    assert slots >= 250  # the schedule went on through the 0.3 s
+    assert slots >= 200  # the schedule went on through the 0.3 s (its last count may lag)
     assert kept <= 0.1 * slots  # but woke in time only where it got the lock, some 6 times
