@@ -52,6 +52,10 @@ class _Ring:
     def clear(self) -> None:
         self.count = 0
 
+    def percentiles(self, scale: float) -> dict[str, float | None]:
+        """p50, p99 and max of the samples kept, times ``scale``, and how many were added."""
+        return _percentiles(self.snapshot(), scale) | {"count": self.count}
+
 
 @dataclass
 class _Anchor:
@@ -130,7 +134,6 @@ class LoopTiming:
         """Statistics of the current window (called off the loop thread)."""
         periods = self._periods.snapshot()
         work = self._work.snapshot()
-        commands = self._command.snapshot()
         jitter = np.abs(periods - self.period_s) if periods.size else periods
         ticks = max(self.ticks, 1)
         return {
@@ -145,7 +148,7 @@ class LoopTiming:
             "resyncs": self.resyncs,
             "work_us": _percentiles(work, 1e6),
             "overruns": self.overruns,
-            "command_latency_us": _percentiles(commands, 1e6) | {"count": self._command.count},
+            "command_latency_us": self._command.percentiles(1e6),
         }
 
 
@@ -162,8 +165,7 @@ class CommandArrivals:
         self._latencies.add((time.time_ns() - stamp_ns) * 1e-9)
 
     def report(self, reset: bool = False) -> dict[str, float | None]:
-        latencies = self._latencies.snapshot()
-        out = _percentiles(latencies, 1e6) | {"count": self._latencies.count}
+        out = self._latencies.percentiles(1e6)
         if reset:
             self._latencies.clear()
         return out
