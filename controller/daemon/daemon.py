@@ -119,6 +119,9 @@ class Daemon:
         self._topics: dict[str, Topic] = {}
         self.loop: ControlLoop | LoopProcess
         self._token: zenoh.LivelinessToken | None = None
+        #: The SIGINT/SIGTERM handlers ours replaced (``_catch_signals``), and whether one came.
+        self._previous_handlers: dict[int, Any] = {}
+        self._signalled = False
         #: What the loop process said it opened (``description``; None in one process).
         self.described: dict[str, Any] | None = None
         self._host: LoopHost | None = None
@@ -132,6 +135,7 @@ class Daemon:
     def start(self) -> float:
         """Open everything and take control of the arm. Returns the start-up time [s]."""
         began = time.perf_counter()
+        self._catch_signals()
         cfg = self.config
         if cfg.processes == "split":
             return self._start_split(began)
@@ -401,12 +405,13 @@ class Daemon:
 
     # -- running ------------------------------------------------------------------------------
     def run(self) -> None:
-        """Run the loop on this (the main) thread until SIGINT/SIGTERM or ``stop``."""
-        previous = {
-            sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
-        }
+        """Run the loop on this (the main) thread until SIGINT/SIGTERM or ``stop``. A signal
+        that came while the daemon started ends it at once, the robot held."""
+        self._catch_signals()
+        if self._signalled:
+            self.loop.stop_from_signal()
         if isinstance(self.loop, LoopProcess):
-            self._run_split(previous)
+            self._run_split()
             return
         interval = sys.getswitchinterval()
         gc.collect()
@@ -429,10 +434,8 @@ class Daemon:
             sys.setswitchinterval(interval)
             gc.enable()
             gc.unfreeze()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
 
-    def _run_split(self, previous: dict[Any, Any]) -> None:
+    def _run_split(self) -> None:
         """Wait for a signal, ``stop`` or the loop process' end; the loop process holds and
         ends control on its own."""
         loop = self.loop
@@ -457,8 +460,6 @@ class Daemon:
             loop.run()
         finally:
             sys.setswitchinterval(interval)
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
         if loop.ended and "exit 0" not in loop.ended:
             raise SystemExit(f"tether controller: {loop.ended}")
 
@@ -470,9 +471,27 @@ class Daemon:
             found = gc.collect(1)
             self.collections.append((found, time.perf_counter() - began))
 
+    def _catch_signals(self) -> None:
+        """Take SIGINT and SIGTERM from the start, on the main thread: a client sees the daemon
+        ready (its liveliness token) before ``run``, and may signal it then. Python's default
+        would raise KeyboardInterrupt out of the start-up, leaving the loop process running and
+        the interpreter waiting for it at exit."""
+        if self._previous_handlers or threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous_handlers[sig] = signal.signal(sig, self._on_signal)
+
+    def _release_signals(self) -> None:
+        while self._previous_handlers:
+            sig, handler = self._previous_handlers.popitem()
+            signal.signal(sig, handler)
+
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         log.info("%s: holding the robot and shutting down", signal.Signals(signum).name)
-        self.loop.stop_from_signal()
+        self._signalled = True  # ``run`` sees it, when the signal came before the loop ran
+        loop = getattr(self, "loop", None)
+        if loop is not None:
+            loop.stop_from_signal()
 
     def stop(self) -> None:
         self.loop.request_stop()
@@ -485,7 +504,8 @@ class Daemon:
                 pass
 
     def close(self) -> None:
-        """Release everything in reverse order (recordings are finished, devices closed)."""
+        """Release everything in reverse order (recordings are finished, devices closed);
+        SIGINT and SIGTERM are given back last, so that a second one cannot cut this short."""
         token = getattr(self, "_token", None)
         if token is not None:
             token.undeclare()
@@ -496,6 +516,7 @@ class Daemon:
                 closer()
             except Exception as exc:  # keep closing the rest
                 log.warning("while closing: %r", exc)
+        self._release_signals()
 
     # -- descriptions -------------------------------------------------------------------------
     def publication_counts(self) -> dict[str, int]:

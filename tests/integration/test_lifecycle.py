@@ -3,7 +3,9 @@ recordings and releases the hardware."""
 
 from __future__ import annotations
 
+import os
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -11,7 +13,7 @@ import pytest
 from mcap.reader import make_reader
 
 from controller.client import TetherClient
-from tether.daemon_process import DaemonProcess
+from tether.daemon_process import DaemonProcess, free_endpoint
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
@@ -59,3 +61,45 @@ def test_a_daemon_is_ready_when_its_liveliness_token_is_seen_not_when_it_prints(
     with DaemonProcess(["--no-camera"]) as daemon:
         with TetherClient(transport=daemon.transport, connect_timeout_s=0.5) as client:
             assert client.info().protocol == "tether.v1"
+
+
+#: ``tether controller`` with a signal raised the moment its start-up returns: a client that
+#: sees the daemon's liveliness token may signal it before ``Daemon.run`` is reached.
+SIGNAL_AFTER_START = """
+import signal, sys
+from controller.daemon.daemon import Daemon
+from tether.cli import main
+
+start = Daemon.start
+
+def start_then_signal(self):
+    took = start(self)
+    signal.raise_signal(signal.SIG{name})
+    return took
+
+Daemon.start = start_then_signal
+sys.exit(main(["controller", "--no-camera", "--processes", "{processes}", "--listen", "{at}"]))
+"""
+
+
+@pytest.mark.parametrize(
+    ("name", "processes"), [("INT", "split"), ("TERM", "split"), ("INT", "one")]
+)
+def test_a_signal_during_start_up_holds_the_robot_and_exits_cleanly(
+    name: str, processes: str
+) -> None:
+    script = SIGNAL_AFTER_START.format(name=name, processes=processes, at=free_endpoint())
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=90,
+        env=env,
+    )
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, f"exit status {done.returncode}:\n{output}"
+    assert f"SIG{name}: holding the robot and shutting down" in output
+    assert "stopped: robot held, recordings closed, devices released" in output
+    assert "Traceback" not in output

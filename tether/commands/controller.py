@@ -144,24 +144,24 @@ def run(args: argparse.Namespace) -> int:
     )
     log = logging.getLogger("tether.controller")
     daemon = Daemon(config)
-    try:
-        daemon.start()
-    except DriverError as exc:
-        print(f"tether controller: error: {exc}", file=sys.stderr)
-        return 2
-    info = daemon.info()
-    where = config.transport.where("daemon")
-    backend = "".join(f"{k} {v}, " for k, v in sorted(info.backend_info.items()))
-    print(
-        f"{READY_LINE} in {time.perf_counter() - began:.2f} s: robot {config.robot}, "
-        f"backends {dict(info.backends)}, {backend}listening on {where}",
-        flush=True,
-    )
-    try:
+    try:  # what a failed start opened is closed too (a loop process, say)
+        try:
+            daemon.start()
+        except DriverError as exc:
+            print(f"tether controller: error: {exc}", file=sys.stderr)
+            return 2
+        info = daemon.info()
+        where = config.transport.where("daemon")
+        backend = "".join(f"{k} {v}, " for k, v in sorted(info.backend_info.items()))
+        print(
+            f"{READY_LINE} in {time.perf_counter() - began:.2f} s: robot {config.robot}, "
+            f"backends {dict(info.backends)}, {backend}listening on {where}",
+            flush=True,
+        )
         daemon.run()
     finally:
         daemon.close()
-        log.info("stopped: robot held, recordings closed, devices released")
+    log.info("stopped: robot held, recordings closed, devices released")
     _leave(0)
     return 0
 
