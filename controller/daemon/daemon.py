@@ -119,9 +119,11 @@ class Daemon:
         self._topics: dict[str, Topic] = {}
         self.loop: ControlLoop | LoopProcess
         self._token: zenoh.LivelinessToken | None = None
-        #: The SIGINT/SIGTERM handlers ours replaced (``_catch_signals``), and whether one came.
+        #: The SIGINT/SIGTERM handlers ours replaced (``_catch_signals``), whether one came,
+        #: and whether the daemon has served (declared its liveliness token) yet.
         self._previous_handlers: dict[int, Any] = {}
         self._signalled = False
+        self._serving = False
         #: What the loop process said it opened (``description``; None in one process).
         self.described: dict[str, Any] | None = None
         self._host: LoopHost | None = None
@@ -262,6 +264,7 @@ class Daemon:
             f"{keys.prefix}/@alive/client/**", self._on_client, history=True
         )
         self._token = session.liveliness().declare_token(keys.alive_daemon)
+        self._serving = True
 
     def _device_ns(self) -> int:
         return round(self.device_now_s() * 1e9)
@@ -373,6 +376,7 @@ class Daemon:
             f"{keys.prefix}/@alive/client/**", self._on_client, history=True
         )
         self._token = session.liveliness().declare_token(keys.alive_daemon)
+        self._serving = True
 
     def _start_camera(self, camera: RgbdCamera) -> None:
         """The camera's topics, from a thread of their own, which connects the camera: the
@@ -472,10 +476,11 @@ class Daemon:
             self.collections.append((found, time.perf_counter() - began))
 
     def _catch_signals(self) -> None:
-        """Take SIGINT and SIGTERM from the start, on the main thread: a client sees the daemon
-        ready (its liveliness token) before ``run``, and may signal it then. Python's default
-        would raise KeyboardInterrupt out of the start-up, leaving the loop process running and
-        the interpreter waiting for it at exit."""
+        """Take SIGINT and SIGTERM from the start, on the main thread. Before the daemon serves,
+        a signal raises KeyboardInterrupt out of the start-up (SIGTERM too), so that a start
+        that hangs (a robot that does not answer) can be given up; the caller closes what it
+        opened. Once it serves, a client may see it ready (its liveliness token) and signal it
+        before ``run``: that signal is kept, and ``run`` holds and ends at once."""
         if self._previous_handlers or threading.current_thread() is not threading.main_thread():
             return
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -487,7 +492,10 @@ class Daemon:
             signal.signal(sig, handler)
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        log.info("%s: holding the robot and shutting down", signal.Signals(signum).name)
+        name = signal.Signals(signum).name
+        if not self._serving:
+            raise KeyboardInterrupt(f"{name} during the start-up")
+        log.info("%s: holding the robot and shutting down", name)
         self._signalled = True  # ``run`` sees it, when the signal came before the loop ran
         loop = getattr(self, "loop", None)
         if loop is not None:

@@ -63,43 +63,73 @@ def test_a_daemon_is_ready_when_its_liveliness_token_is_seen_not_when_it_prints(
             assert client.info().protocol == "tether.v1"
 
 
-#: ``tether controller`` with a signal raised the moment its start-up returns: a client that
-#: sees the daemon's liveliness token may signal it before ``Daemon.run`` is reached.
-SIGNAL_AFTER_START = """
+#: ``tether controller`` with a signal raised at a point of its start-up: ``after`` it (a
+#: client that sees the daemon's liveliness token may signal it before ``Daemon.run`` is
+#: reached), or ``during`` it (as its services are made, the loop process holding the arm).
+SIGNAL_IN_START_UP = """
 import signal, sys
-from controller.daemon.daemon import Daemon
+import controller.daemon.daemon as module
 from tether.cli import main
 
-start = Daemon.start
-
-def start_then_signal(self):
-    took = start(self)
+def signal_now():
     signal.raise_signal(signal.SIG{name})
-    return took
 
-Daemon.start = start_then_signal
+if "{when}" == "after":
+    start = module.Daemon.start
+
+    def start_then_signal(self):
+        took = start(self)
+        signal_now()
+        return took
+
+    module.Daemon.start = start_then_signal
+else:
+    services = module.Services
+
+    def signal_then_services(*args):
+        signal_now()
+        return services(*args)
+
+    module.Services = signal_then_services
 sys.exit(main(["controller", "--no-camera", "--processes", "{processes}", "--listen", "{at}"]))
 """
 
 
-@pytest.mark.parametrize(
-    ("name", "processes"), [("INT", "split"), ("TERM", "split"), ("INT", "one")]
-)
-def test_a_signal_during_start_up_holds_the_robot_and_exits_cleanly(
-    name: str, processes: str
-) -> None:
-    script = SIGNAL_AFTER_START.format(name=name, processes=processes, at=free_endpoint())
-    env = {**os.environ, "MUJOCO_GL": "egl"}
+def _controller_signalled(name: str, when: str, processes: str) -> tuple[int, str]:
+    script = SIGNAL_IN_START_UP.format(
+        name=name, when=when, processes=processes, at=free_endpoint()
+    )
     done = subprocess.run(
         [sys.executable, "-c", script],
         check=False,
         capture_output=True,
         text=True,
         timeout=90,
-        env=env,
+        env={**os.environ, "MUJOCO_GL": "egl"},
     )
-    output = done.stdout + done.stderr
-    assert done.returncode == 0, f"exit status {done.returncode}:\n{output}"
+    return done.returncode, done.stdout + done.stderr
+
+
+@pytest.mark.parametrize(
+    ("name", "processes"), [("INT", "split"), ("TERM", "split"), ("INT", "one")]
+)
+def test_a_signal_right_after_start_up_holds_the_robot_and_exits_cleanly(
+    name: str, processes: str
+) -> None:
+    status, output = _controller_signalled(name, "after", processes)
+    assert status == 0, f"exit status {status}:\n{output}"
     assert f"SIG{name}: holding the robot and shutting down" in output
     assert "stopped: robot held, recordings closed, devices released" in output
+    assert "Traceback" not in output
+
+
+@pytest.mark.parametrize(("name", "processes"), [("TERM", "split"), ("INT", "one")])
+def test_a_signal_during_start_up_gives_it_up_and_closes_what_it_opened(
+    name: str, processes: str
+) -> None:
+    """So that a start that hangs can be given up: the daemon never served, and says so."""
+    status, output = _controller_signalled(name, "during", processes)
+    assert status == 130, f"exit status {status}:\n{output}"
+    assert f"start-up given up (SIG{name} during the start-up)" in output
+    assert "ready in" not in output
     assert "Traceback" not in output

@@ -144,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
     )
     log = logging.getLogger("tether.controller")
     daemon = Daemon(config)
+    given_up = ""
     try:  # what a failed start opened is closed too (a loop process, say)
         try:
             daemon.start()
@@ -159,8 +160,13 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
         daemon.run()
+    except KeyboardInterrupt as exc:  # a signal before the daemon served
+        given_up = str(exc) or "interrupted"
     finally:
         daemon.close()
+    if given_up:
+        log.info("start-up given up (%s): what it opened is closed", given_up)
+        _leave(130)
     log.info("stopped: robot held, recordings closed, devices released")
     _leave(0)
     return 0
