@@ -152,7 +152,11 @@ class StatePublisher:
         return self._seq
 
     def new_world(self) -> int:
-        """``ports.StateOutput.new_world``: here the mark is the last ``seq`` published."""
+        """``ports.StateOutput.new_world``: here the mark is the last ``seq`` published. The
+        new world's state and ``tf`` take their slots on its clock alone."""
+        self._slots.restart()
+        if self.frames is not None:
+            self.frames.new_world()
         return self._seq
 
     def maybe_publish(
@@ -318,6 +322,10 @@ class FramePublisher:
         self._description = description
         self.description_bytes = panda_description(BASE, HAND).SerializeToString()
         self._description_slots = DeviceClockSlots(DESCRIPTION_PERIOD_MS)
+
+    def new_world(self) -> None:
+        """The frames take their slots on a new world's clock alone (``StatePublisher``)."""
+        self._slots.restart()
 
     def _resolve(self) -> None:
         for child, transform in list(self._pending.items()):

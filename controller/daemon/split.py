@@ -539,10 +539,10 @@ class LoopProcess:
     def _note_world_start(self, index: int) -> None:
         """Record index ``index`` is a new world's first: keep the ``seq`` before it for
         ``published_by`` (the reply's mark is that index, and more states may be out by the
-        time the reply asks)."""
+        time the reply asks); the publisher takes its slots on the new world's clock."""
         assert self.state_pub is not None
         with self._published:
-            self._seq_before_world[index] = self.state_pub.last_seq
+            self._seq_before_world[index] = self.state_pub.new_world()
             while len(self._seq_before_world) > WORLD_MARKS_KEPT:
                 del self._seq_before_world[min(self._seq_before_world)]
 

@@ -212,6 +212,15 @@ class DeviceClockSlots:
         self._last_ms: int | None = None  # the device clock at the last tick [ms]
         self._ticks = 0  # loop ticks since the last slot taken
 
+    def restart(self) -> None:
+        """A new world (``ControlLoop.resync``): its clock owes nothing to the old one's, not
+        even the ticks since the old one's last slot. Otherwise an old world whose last tick
+        came at the very millisecond of the new one's first looks like a clock standing still,
+        and that first tick takes a slot off the boundary (a demonstration reset one tick
+        after a scene load's recorded a state at 1 ms, now and then)."""
+        self._slot = self._last_ms = None
+        self._ticks = 0
+
     def due(self, time_s: float) -> bool:
         """Called once a tick, on every tick: whether this tick's device time takes a slot.
         A caller that skips ticks (while it has nothing to publish) would make a later

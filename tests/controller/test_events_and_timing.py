@@ -114,6 +114,20 @@ def test_a_reset_soon_after_a_reset_publishes_its_first_slot() -> None:
     assert sink.times_s == [0.01, 0.01]
 
 
+def test_a_new_world_one_tick_after_a_reset_waits_for_its_first_boundary() -> None:
+    """A scene load's world ticked once (to 1 ms) before a demonstration's reset: the new
+    world's first tick, at the same millisecond, is no clock standing still but a new world,
+    which waits for its first boundary, as every new world does."""
+    sink = _Sink()
+    publisher = StatePublisher(sink, decimation=10)
+    _publish_at(publisher, list(range(1, 20)))  # nine ticks after its last slot
+    publisher.new_world()
+    _publish_at(publisher, [1])
+    publisher.new_world()
+    _publish_at(publisher, list(range(1, 12)))
+    assert sink.times_s == [0.01, 0.01]
+
+
 class _LivePlan:
     """A running skill plan as the skill publisher sees it."""
 
