@@ -30,8 +30,6 @@ from __future__ import annotations
 import atexit
 import logging
 import os
-import shutil
-import tempfile
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -43,6 +41,7 @@ from ray.util import ActorPool
 
 from experiments.runner import TrialResult, TrialSpec, WorkerFactory, progress
 from experiments.runner import run_one as _run_one
+from experiments.scratch import release, scratch_dir
 
 #: How often Ray restarts a lost worker, and runs its trial again.
 MAX_RETRIES = 3
@@ -50,6 +49,8 @@ MAX_RETRIES = 3
 LOCAL = "local"
 #: How long the workers get to close their daemons at the end of a run [s].
 CLOSE_TIMEOUT_S = 60.0
+#: The folders a trial actor unpacks its shipped files into (``experiments.scratch``).
+SHIPPED_PREFIX = "tether-shipped-"
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +105,7 @@ class _TrialActor:
 
     def __init__(self, box: list[Any], factory: WorkerFactory) -> None:
         shipment: Shipment = ray.get(box[0])
-        self._shipped = Path(tempfile.mkdtemp(prefix="tether-shipped-"))
+        self._shipped = scratch_dir(SHIPPED_PREFIX)
         paths = shipment.unpack(self._shipped)
         self.worker = factory(os.getpid(), paths=paths)
         self._closed = False
@@ -121,7 +122,7 @@ class _TrialActor:
         if not self._closed:
             self._closed = True
             self.worker.close()
-            shutil.rmtree(self._shipped, ignore_errors=True)
+            release(self._shipped)
 
 
 @dataclass

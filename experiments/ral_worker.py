@@ -7,8 +7,6 @@ the daemon as a user would, and asks the simulator's ground truth whether it ope
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -17,6 +15,7 @@ from controller.client import TetherClient
 from experiments.ral_methods import LearnedMethods
 from experiments.runner import TrialResult, TrialSpec
 from experiments.scenes import trial_scene
+from experiments.scratch import release, scratch_dir
 from learning.demonstration import load_demonstration
 from sim.plugin.client import SimClient
 from tether.daemon_process import DaemonProcess
@@ -41,6 +40,8 @@ def daemon_args(scene: str = "empty", seed: int | None = None) -> tuple[str, ...
 
 
 DAEMON_ARGS = daemon_args()
+#: The folders of a worker's trial scene files (``experiments.scratch``).
+TRIALS_PREFIX = "tether-trials-"
 
 
 class RalWorker:
@@ -75,7 +76,7 @@ class RalWorker:
         }
         for name, policy in policies.items():  # a policy file without its demonstration
             self.methods.setdefault(name, LearnedMethods.from_policy(policy))
-        self.scenes = Path(tempfile.mkdtemp(prefix=f"tether-trials-{index}-"))
+        self.scenes = scratch_dir(TRIALS_PREFIX)
         self.daemon = DaemonProcess(DAEMON_ARGS).start()
         self.client = TetherClient(transport=self.daemon.transport, name=f"experiment-{index}")
         self.sim = SimClient(self.client)
@@ -129,4 +130,4 @@ class RalWorker:
             self.view.stop()
         self.client.close()
         self.daemon.stop()
-        shutil.rmtree(self.scenes, ignore_errors=True)  # the trials' scene files
+        release(self.scenes)  # the trials' scene files

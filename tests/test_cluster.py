@@ -23,9 +23,9 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from experiments.cluster import ClusterRun, Shipment, run_on_cluster  # noqa: E402
+from experiments.cluster import SHIPPED_PREFIX, ClusterRun, Shipment, run_on_cluster  # noqa: E402
 from experiments.ral import LOCKS, Cell, ExperimentConfig, run_cells  # noqa: E402
-from experiments.ral_worker import RalWorker  # noqa: E402
+from experiments.ral_worker import TRIALS_PREFIX, RalWorker  # noqa: E402
 from experiments.runner import TrialResult, TrialSpec  # noqa: E402
 from tether.daemon_process import free_endpoint  # noqa: E402
 from tether.demos.record import record_demo  # noqa: E402
@@ -100,7 +100,7 @@ class _QuickWorker:
 
 def test_a_cluster_run_leaves_no_shipped_files_behind(head: str) -> None:
     def shipped() -> set[Path]:
-        return set(Path(tempfile.gettempdir()).glob("tether-shipped-*"))
+        return set(Path(tempfile.gettempdir()).glob(f"{SHIPPED_PREFIX}*"))
 
     before = shipped()
     specs = [TrialSpec(i, "policy", "latch_lock_1", "quick", i) for i in range(4)]
@@ -146,6 +146,7 @@ def test_a_worker_killed_mid_trial_is_retried_and_every_row_comes_back(
     head: str, tmp_path: Path
 ) -> None:
     ray.init(address=head, log_to_driver=False)
+    before = _scratch()
     specs = [
         TrialSpec(i, "policy", "latch_lock_1", "kill", 1000 + i, {"method": "augmented"})
         for i in range(4)
@@ -186,3 +187,11 @@ def test_a_worker_killed_mid_trial_is_retried_and_every_row_comes_back(
     assert run.retried.get(killed) == 2 and run.lost == []
     assert all(not r.error for r in run.results), [r.error for r in run.results]
     assert any(f"trial {killed} (2 attempts)" in n for n in run.notes())
+    # The killed worker never dropped its folders; the one Ray started in its place did.
+    assert _scratch() - before == set()
+
+
+def _scratch() -> set[Path]:
+    """The trial workers' scratch folders now in the temporary folder."""
+    where = Path(tempfile.gettempdir())
+    return {*where.glob(f"{SHIPPED_PREFIX}*"), *where.glob(f"{TRIALS_PREFIX}*")}
