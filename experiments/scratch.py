@@ -53,9 +53,10 @@ def sweep(prefix: str) -> list[Path]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:  # its process is alive
-            os.close(fd)
             continue
-        shutil.rmtree(folder, ignore_errors=True)
-        os.close(fd)
-        removed.append(folder)
+        else:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+        finally:
+            os.close(fd)
     return removed

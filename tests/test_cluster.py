@@ -99,14 +99,11 @@ class _QuickWorker:
 
 
 def test_a_cluster_run_leaves_no_shipped_files_behind(head: str) -> None:
-    def shipped() -> set[Path]:
-        return set(Path(tempfile.gettempdir()).glob(f"{SHIPPED_PREFIX}*"))
-
-    before = shipped()
+    before = _scratch()
     specs = [TrialSpec(i, "policy", "latch_lock_1", "quick", i) for i in range(4)]
     run = run_on_cluster(specs, _QuickWorker, [str(POLICY)], head)
     assert [r.success for r in run.results] == [True] * 4
-    assert shipped() - before == set()  # each worker's copy of the files, dropped
+    assert _scratch() - before == set()  # each worker's copy of the files, dropped
 
 
 def _trials(result: Any) -> list[tuple[Any, ...]]:

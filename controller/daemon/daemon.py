@@ -119,10 +119,9 @@ class Daemon:
         self._topics: dict[str, Topic] = {}
         self.loop: ControlLoop | LoopProcess
         self._token: zenoh.LivelinessToken | None = None
-        #: The SIGINT/SIGTERM handlers ours replaced (``_catch_signals``), whether one came,
-        #: and whether the daemon has served (declared its liveliness token) yet.
+        #: The SIGINT/SIGTERM handlers ours replaced (``_catch_signals``), and whether the
+        #: daemon has served (declared its liveliness token) yet.
         self._previous_handlers: dict[int, Any] = {}
-        self._signalled = False
         self._serving = False
         #: What the loop process said it opened (``description``; None in one process).
         self.described: dict[str, Any] | None = None
@@ -412,8 +411,6 @@ class Daemon:
         """Run the loop on this (the main) thread until SIGINT/SIGTERM or ``stop``. A signal
         that came while the daemon started ends it at once, the robot held."""
         self._catch_signals()
-        if self._signalled:
-            self.loop.stop_from_signal()
         if isinstance(self.loop, LoopProcess):
             self._run_split()
             return
@@ -480,7 +477,8 @@ class Daemon:
         a signal raises KeyboardInterrupt out of the start-up (SIGTERM too), so that a start
         that hangs (a robot that does not answer) can be given up; the caller closes what it
         opened. Once it serves, a client may see it ready (its liveliness token) and signal it
-        before ``run``: that signal is kept, and ``run`` holds and ends at once."""
+        before ``run``: the loop, there by then, keeps the stop flag, and its ``run`` holds and
+        ends at once."""
         if self._previous_handlers or threading.current_thread() is not threading.main_thread():
             return
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -496,10 +494,7 @@ class Daemon:
         if not self._serving:
             raise KeyboardInterrupt(f"{name} during the start-up")
         log.info("%s: holding the robot and shutting down", name)
-        self._signalled = True  # ``run`` sees it, when the signal came before the loop ran
-        loop = getattr(self, "loop", None)
-        if loop is not None:
-            loop.stop_from_signal()
+        self.loop.stop_from_signal()  # made before the daemon served; ``run`` sees the flag
 
     def stop(self) -> None:
         self.loop.request_stop()
