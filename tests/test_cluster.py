@@ -163,7 +163,7 @@ def test_a_worker_killed_mid_trial_is_retried_and_every_row_comes_back(
     killed: int | None = None
     seen: dict[tuple[int, int], float] = {}
     deadline = time.monotonic() + 300
-    while killed is None and time.monotonic() < deadline:
+    while killed is None and driver.is_alive() and time.monotonic() < deadline:
         time.sleep(0.2)
         if not ledgers:
             continue
@@ -171,8 +171,9 @@ def test_a_worker_killed_mid_trial_is_retried_and_every_row_comes_back(
         now = time.monotonic()
         for index, pid in running.items():
             began = seen.setdefault((index, pid), now)
-            # Well into a trial that is not its worker's first (its daemon is up).
-            if index >= 2 and now - began > 3.0:
+            # Into a trial that is not its worker's first (its daemon is up). On a quiet
+            # host a trial takes some 2.5 s, so a later point would miss every one.
+            if index >= 2 and now - began > 1.0:
                 os.kill(pid, signal.SIGKILL)
                 killed = index
                 break
