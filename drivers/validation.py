@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from drivers.errors import InvalidCommandError
@@ -33,12 +34,23 @@ def bounded_vector(
         isinstance(value, np.ndarray)
         and value.dtype == np.float64
         and value.shape == (size,)
-        and (np.abs(value) <= limit).all()
+        and value.flags.c_contiguous  # the layout _all_within is compiled for
+        and _all_within(value, limit)
     ):
         return value  # NaN fails the comparison, so this also proves finiteness
     vec = finite_vector(name, value, size)
     within(name, vec, -limit, limit, unit)
     return vec
+
+
+@njit(cache=True)
+def _all_within(value, limit):
+    """Whether |value| <= limit elementwise (never for NaN). Compiled: every command of the
+    1 kHz loop passes here, and numpy's three calls took 1.7 µs of each tick."""
+    for i in range(value.shape[0]):
+        if not abs(value[i]) <= limit[i]:
+            return False
+    return True
 
 
 def within(name: str, vec: NDArray[np.float64], low: ArrayLike, high: ArrayLike, unit: str) -> None:
@@ -55,6 +67,8 @@ def within(name: str, vec: NDArray[np.float64], low: ArrayLike, high: ArrayLike,
 
 def finite_scalar(name: str, value: object, low: float, high: float, unit: str) -> float:
     """Return ``value`` as a float in [low, high], or raise naming ``name``."""
+    if type(value) is float and low <= value <= high and math.isfinite(value):
+        return value  # the common case, first: this runs on the 1 kHz loop's reads
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise InvalidCommandError(name, f"expected a number, got {type(value).__name__}")
     out = float(value)

@@ -65,6 +65,7 @@ from controller.ipc import records
 from controller.ipc.frame_sink import RingFrameSink
 from controller.ipc.records import MAX_PARTICLES, MODES, get_text, put_text
 from controller.ipc.ring import RecordRing, RingReader
+from controller.ipc.state_record import StateRecord
 from drivers.arm import ArmState
 from drivers.camera import CameraIntrinsics, RgbdCamera
 from drivers.camera_process import ProcessCamera
@@ -157,9 +158,11 @@ class RingState:
         self._ring = ring
         self._tick_fd = tick_fd
         self._lossless = lossless
-        self._record = np.zeros((), records.STATE)
+        self._record = StateRecord()
+        self._mode = -1
         self._skill = ""
         self._errors: tuple[str, ...] = ()
+        self._ft_valid = False
         self.sample: WrenchSample | None = None
         #: How many events the loop has sent (``PipeEvents.sent``).
         self.events_sent: Callable[[], int] = lambda: 0
@@ -174,7 +177,7 @@ class RingState:
     def new_world(self) -> int:
         """Count the new world into the records to come (``world``), and return the records
         written: the index of the first record that shows it."""
-        self._record["world"] += 1
+        self._record.record["world"] += 1
         return self._ring.written
 
     @property
@@ -185,7 +188,7 @@ class RingState:
     @property
     def world(self) -> int:
         """How many times the devices' state changed under the loop so far."""
-        return int(self._record["world"])
+        return int(self._record.record["world"][0])
 
     def maybe_publish(
         self,
@@ -197,17 +200,30 @@ class RingState:
         active_skill: str,
         errors: tuple[str, ...],
     ) -> None:
-        r = self._record
-        r["time_s"] = state.time_s
-        r["q"] = state.q
-        r["dq"] = state.dq
-        r["tau_j"] = state.tau_j
-        r["tau_ext"] = state.tau_ext
-        r["ee_pose"] = state.ee_pose
-        r["ee_twist"] = ee_twist
-        r["wrench_base"] = wrench_base
-        r["gripper_width_m"] = gripper_width_m
-        r["mode"] = _MODE_CODES[mode]
+        sample = self.sample
+        self._record.fill(
+            state.time_s,
+            state.q,
+            state.dq,
+            state.tau_j,
+            state.tau_ext,
+            state.ee_pose,
+            ee_twist,
+            wrench_base,
+            gripper_width_m,
+            None
+            if sample is None
+            else (sample.time_s, sample.force_n, sample.torque_nm, sample.sequence),
+            self.events_sent(),
+        )
+        r = self._record.record
+        code = _MODE_CODES[mode]
+        if code != self._mode:
+            self._mode = code
+            r["mode"] = code
+        if (sample is not None) != self._ft_valid:
+            self._ft_valid = sample is not None
+            r["ft_valid"] = self._ft_valid
         if active_skill != self._skill:
             self._skill = active_skill
             r["active_skill"] = put_text(active_skill, 64)
@@ -215,19 +231,9 @@ class RingState:
         if every != self._errors:
             self._errors = every
             r["errors"] = put_text("\n".join(every), 512)
-        sample = self.sample
-        if sample is None:
-            r["ft_valid"] = 0
-        else:
-            r["ft_valid"] = 1
-            r["ft_sequence"] = sample.sequence
-            r["ft_time_s"] = sample.time_s
-            r["ft_force_n"] = sample.force_n
-            r["ft_torque_nm"] = sample.torque_nm
-        r["events"] = self.events_sent()
         if self._lossless and self._ring.unacknowledged >= self._ring.capacity // 2:
             self._wait_for_the_publisher()
-        self._ring.write(r)
+        self._ring.write_row(self._record.row)
         os.eventfd_write(self._tick_fd, 1)  # wakes the I/O process' publisher
 
 

@@ -28,6 +28,8 @@ MAX_PARTICLES = 256
 
 STATE = np.dtype(
     [
+        # The numbers, one float64 block, then one int64 pair: ``state_record`` fills them
+        # in one compiled call.
         ("time_s", "<f8"),
         ("q", "<f8", (7,)),
         ("dq", "<f8", (7,)),
@@ -37,16 +39,16 @@ STATE = np.dtype(
         ("ee_twist", "<f8", (6,)),
         ("wrench_base", "<f8", (6,)),
         ("gripper_width_m", "<f8"),
-        ("mode", "u1"),
+        ("ft_time_s", "<f8"),
+        ("ft_force_n", "<f8", (3,)),  # the F/T sample: raw, in the sensor frame
+        ("ft_torque_nm", "<f8", (3,)),
+        ("ft_sequence", "<i8"),
+        ("events", "<u8"),  # the events the loop had sent when it wrote the record
         ("world", "<u4"),  # how many times the devices' state changed under the loop
+        ("mode", "u1"),
+        ("ft_valid", "u1"),  # the F/T fields above hold a sample
         ("active_skill", "S64"),
         ("errors", "S512"),  # the arm's and the safety layer's, joined by "\n"
-        ("ft_valid", "u1"),  # the F/T sample below is one (raw, sensor frame)
-        ("ft_sequence", "<i8"),
-        ("ft_time_s", "<f8"),
-        ("ft_force_n", "<f8", (3,)),
-        ("ft_torque_nm", "<f8", (3,)),
-        ("events", "<u8"),  # the events the loop had sent when it wrote the record
     ]
 )
 
@@ -65,16 +67,16 @@ class StateValues(NamedTuple):
     ee_twist: NDArray[np.float64]
     wrench_base: NDArray[np.float64]
     gripper_width_m: float
-    mode: int
-    world: int
-    active_skill: bytes
-    errors: bytes
-    ft_valid: int
-    ft_sequence: int
     ft_time_s: float
     ft_force_n: NDArray[np.float64]
     ft_torque_nm: NDArray[np.float64]
+    ft_sequence: int
     events: int
+    world: int
+    mode: int
+    ft_valid: int
+    active_skill: bytes
+    errors: bytes
 
 
 if StateValues._fields != STATE.names:

@@ -200,6 +200,21 @@ class RecordRing:
         self._next = n + 1
         return n
 
+    def write_row(self, row: NDArray[np.uint8]) -> int:
+        """``write`` for a record given as its bytes (``dtype.itemsize`` of them, a view the
+        caller keeps): the loop's per-tick path, without ``write``'s look at what it was
+        given (some 1.5 µs)."""
+        if row.shape != self._record_bytes.shape[1:]:  # a shorter row would broadcast
+            raise RingError(f"row: {row.shape} bytes, not one record's {self.dtype.itemsize}")
+        n = self._next
+        i = n % self.capacity
+        self._seq[i] = 2 * n + 1  # odd: being written
+        self._record_bytes[i] = row
+        self._seq[i] = 2 * n + 2
+        self._written[0] = n + 1
+        self._next = n + 1
+        return n
+
     @contextmanager
     def writing(self) -> Iterator[np.void]:
         """The next record's slot, to fill field by field in place (for big records: one

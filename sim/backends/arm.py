@@ -62,6 +62,7 @@ class SimArmModel(ArmModel):
         m = world.model
         self._ee = m.site(RigNames.EE_SITE).id
         self._jac = np.zeros((6, m.nv))
+        self._jac_linear, self._jac_angular = self._jac[:3], self._jac[3:]  # views, made once
         self._scratch = mujoco.MjData(m)
         self._mass = np.zeros((m.nv, m.nv))
         self._dofs = world.arm_dofs
@@ -87,7 +88,7 @@ class SimArmModel(ArmModel):
 
     def jacobian_at(self, data: mujoco.MjData) -> NDArray[np.float64]:
         """End-effector Jacobian (6, 7) for ``data``'s current kinematics."""
-        mujoco.mj_jacSite(self._world.model, data, self._jac[:3], self._jac[3:], self._ee)
+        mujoco.mj_jacSite(self._world.model, data, self._jac_linear, self._jac_angular, self._ee)
         return self._jac[:, self._dofs].copy()
 
     def coriolis(self, state: ArmState) -> NDArray[np.float64]:

@@ -26,6 +26,9 @@ from sim.rig.hand import flange_to_sensor
 from sim.rig.names import RigNames
 from sim.world import Pace, SimWorld
 
+#: Samples whose noise is drawn at once (12 standard normals each: 6 white, 6 for the walk).
+NOISE_BLOCK_SAMPLES = 1000
+
 
 class SimForceTorque(ForceTorqueSensor):
     """Args:
@@ -91,6 +94,8 @@ class SimForceTorque(ForceTorqueSensor):
         self._site = m.site(RigNames.FT_SITE).id
         self._rng = world.rng("force_torque")
         self._offset = self._rng.normal(0.0, self._bias_std)
+        self._noise_block = np.empty((0, 12))
+        self._noise_next = 0
         self._period = max(1.0 / self._rate_hz, world.dt)
         self._next_sample = float(world.data.time)
         self._sequence = 0
@@ -140,7 +145,12 @@ class SimForceTorque(ForceTorqueSensor):
         if now + 1e-9 < self._next_sample:
             return
         self._next_sample += self._period
-        noise = self._rng.standard_normal(12)
+        if self._noise_next == len(self._noise_block):
+            # Drawn a block at a time: the same numbers as 12 a sample, at a tenth the cost.
+            self._noise_block = self._rng.standard_normal((NOISE_BLOCK_SAMPLES, 12))
+            self._noise_next = 0
+        noise = self._noise_block[self._noise_next]
+        self._noise_next += 1
         mujoco.mj_rnePostConstraint(self._world.model, self._world.data)
         raw = np.empty(6)
         _sample_wrench(
@@ -168,15 +178,17 @@ class SimForceTorque(ForceTorqueSensor):
         return None
 
     def _read(self, timeout_s: float) -> WrenchSample:
-        deadline = time.perf_counter() + timeout_s
+        deadline = None
         while True:
             with self._world.lock:
                 sample = self._delivered()
                 now = float(self._world.data.time)
             if sample is not None and now - sample[0] <= max(timeout_s, 2 * self._period):
                 t, seq, raw = sample
-                wrench = raw - self._tare
-                return WrenchSample(t, seq, wrench[:3].copy(), wrench[3:].copy())
+                wrench = raw - self._tare  # a new array: the sample may hold views of it
+                return WrenchSample(t, seq, wrench[:3], wrench[3:])
+            if deadline is None:
+                deadline = time.perf_counter() + timeout_s
             if time.perf_counter() >= deadline:
                 raise DeviceTimeoutError(f"no F/T sample within {timeout_s:.3f} s")
             time.sleep(0.0002)

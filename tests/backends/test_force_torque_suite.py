@@ -30,7 +30,7 @@ def test_sequence_numbers_do_not_go_back(force_torque: ForceTorqueSensor) -> Non
     assert sequences == sorted(sequences)
 
 
-@pytest.mark.parametrize("timeout", [math.nan, -1.0])
+@pytest.mark.parametrize("timeout", [math.nan, -1.0, math.inf, 1e9])
 def test_bad_timeouts_are_rejected(force_torque: ForceTorqueSensor, timeout: float) -> None:
     with pytest.raises(InvalidCommandError) as info:
         force_torque.read(timeout)

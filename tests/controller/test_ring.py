@@ -13,6 +13,7 @@ import pytest
 from controller.ipc import records
 from controller.ipc.records import get_text, put_text
 from controller.ipc.ring import RecordRing, RingError
+from controller.ipc.state_record import StateRecord
 from tether.bench.ipc import run_ipc_bench
 
 RECORD = np.dtype([("n", "<u8"), ("q", "<f8", (7,)), ("check", "<u8")])
@@ -195,6 +196,61 @@ def test_a_state_record_copies_whole_in_every_form_a_caller_hands_over() -> None
             assert (v.ee_pose == np.eye(4)).all()
             assert get_text(v.active_skill) == "öffnen"
             assert get_text(v.errors).split("\n")[1] == "F/T sensor silent"
+    finally:
+        made.close()
+        made.unlink()
+
+
+def test_a_filled_state_record_reads_back_field_for_field_through_the_ring() -> None:
+    # StateRecord writes STATE's numbers through raw views in one compiled call: each must
+    # land in its own field, and the row must travel whole.
+    made = RecordRing.create(records.STATE, 4)
+    try:
+        rec = StateRecord()
+        values = {name: np.arange(7.0) + 10 * k for k, name in enumerate(("q", "dq", "tau_j"))}
+        pose = np.arange(16.0).reshape(4, 4)
+        rec.fill(
+            2.5,
+            values["q"],
+            values["dq"],
+            values["tau_j"],
+            -np.arange(7.0),
+            pose,
+            np.full(6, 0.5),
+            np.full(6, -0.25),
+            0.04,
+            (2.499, np.array([1.0, 2.0, 3.0]), np.array([-1.0, -2.0, -3.0]), 77),
+            12,
+        )
+        rec.record["mode"], rec.record["world"] = 3, 2
+        rec.record["active_skill"] = put_text("latch", 64)
+        made.write_row(rec.row)
+        got = np.zeros(1, records.STATE)
+        assert made.reader(from_start=True).read(got).count == 1
+        v = records.StateValues._make(got[0].item())
+        assert v.time_s == 2.5 and v.gripper_width_m == 0.04
+        for name, expected in values.items():
+            assert getattr(v, name).tolist() == expected.tolist()
+        assert v.tau_ext.tolist() == (-np.arange(7.0)).tolist()
+        assert (v.ee_pose == pose).all()
+        assert v.ee_twist.tolist() == [0.5] * 6 and v.wrench_base.tolist() == [-0.25] * 6
+        assert v.ft_time_s == 2.499 and v.ft_sequence == 77 and v.events == 12
+        assert v.ft_force_n.tolist() == [1, 2, 3] and v.ft_torque_nm.tolist() == [-1, -2, -3]
+        assert (v.mode, v.world, get_text(v.active_skill)) == (3, 2, "latch")
+        q, dq, tau_j = values.values()
+        rec.fill(2.6, q, dq, tau_j, -np.arange(7.0), pose, np.zeros(6), np.zeros(6), 0.0, None, 12)
+        assert np.isnan(rec.record["ft_time_s"][0]) and rec.record["ft_sequence"][0] == 0
+    finally:
+        made.close()
+        made.unlink()
+
+
+def test_a_row_of_the_wrong_size_is_refused_and_nothing_is_written() -> None:
+    made = RecordRing.create(records.STATE, 4)
+    try:
+        with pytest.raises(RingError, match="not one record"):
+            made.write_row(np.zeros(1, np.uint8))  # would broadcast into the whole slot
+        assert made.written == 0
     finally:
         made.close()
         made.unlink()

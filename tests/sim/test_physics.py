@@ -16,7 +16,7 @@ from drivers.panda.kinematics import flange_pose, pose_jacobian
 from drivers.panda.limits import PANDA_LIMITS
 from sim.backends.arm import SimArm
 from sim.backends.camera import SimCamera
-from sim.backends.force_torque import SimForceTorque
+from sim.backends.force_torque import NOISE_BLOCK_SAMPLES, SimForceTorque
 from sim.rig.hand import flange_to_ee
 from sim.rig.names import RigNames
 from sim.world import SimWorld
@@ -232,3 +232,35 @@ def test_noise_is_reproducible_from_the_seed() -> None:
     c = first_readings(6, "seed-c")
     assert np.array_equal(a, b)
     assert not np.allclose(a, c)
+
+
+def test_the_noise_is_white_across_its_blocks_and_a_reset_starts_it_again_from_the_seed(
+    world_name: str,
+) -> None:
+    # The noise is drawn NOISE_BLOCK_SAMPLES samples at a time: each block must be new
+    # numbers of the documented spread, and a reset must restart them from the seed.
+    def noise(arm: SimArm, ft: SimForceTorque, samples: int) -> np.ndarray:
+        out = []
+        for _ in range(samples):
+            arm.read_once()
+            arm.write_once(TorqueCommand(np.zeros(7)))
+            sample = ft.read()
+            out.append(sample.force_n - ft.true_wrench()[:3])
+        return np.array(out)
+
+    with (
+        SimArm(world=world_name, pace="fast", seed=3) as arm,
+        SimForceTorque(world=world_name, latency_s=0.0, drift_force_n_per_sqrt_s=0.0) as ft,
+    ):
+        arm.start_control(ControlMode.TORQUE)
+        first = noise(arm, ft, 2 * NOISE_BLOCK_SAMPLES + 10)
+        arm.stop_control()
+        white = first - first.mean(axis=0)  # the power-on offset taken out
+        assert np.allclose(white.std(axis=0), 0.03, rtol=0.1)
+        blocks = white[: 2 * NOISE_BLOCK_SAMPLES].reshape(2, NOISE_BLOCK_SAMPLES, 3)
+        assert abs(np.corrcoef(blocks[0].ravel(), blocks[1].ravel())[0, 1]) < 0.1
+        arm.reset_simulation(seed=3)
+        arm.start_control(ControlMode.TORQUE)
+        again = noise(arm, ft, 20)
+        arm.stop_control()
+        assert np.allclose(again, first[:20], atol=1e-12)
