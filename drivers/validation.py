@@ -53,6 +53,15 @@ def _all_within(value, limit):
     return True
 
 
+@njit(cache=True)
+def all_finite(vec):
+    """Whether every element of the vector ``vec`` is finite (numpy's two calls take 1 µs)."""
+    for i in range(vec.shape[0]):
+        if not math.isfinite(vec[i]):
+            return False
+    return True
+
+
 def within(name: str, vec: NDArray[np.float64], low: ArrayLike, high: ArrayLike, unit: str) -> None:
     """Raise naming the first element of ``vec`` outside [low, high]."""
     lo = np.broadcast_to(low, vec.shape)

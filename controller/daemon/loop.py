@@ -56,6 +56,7 @@ from controller.laws.teach import TEACH_DAMPING
 from drivers.arm import Arm, ArmState, ControlMode, TorqueCommand
 from drivers.errors import ControlError, DeviceTimeoutError, DriverError
 from drivers.force_torque import ForceTorqueSensor, WrenchSample
+from drivers.validation import all_finite
 
 #: Commands and posted requests handled per tick at most: bounded work whatever arrives.
 MAX_COMMANDS_PER_TICK = 16
@@ -493,7 +494,7 @@ class ControlLoop:
             controller = Hold(tick.state.ee_pose, self._q_nominal)
             self._controller = controller
         tau = controller.torques(tick)
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             self._set_mode(
                 Mode.HOLD, "non-finite torque", Hold(tick.state.ee_pose, self._q_nominal)
             )
@@ -546,7 +547,7 @@ class ControlLoop:
                 return hold.torques(tick)
             return self._hold_now(tick, f"skill {out.status.value}")
         tau = executor.torques(out.command, tick)
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             self._finish_skill(SkillStatus.FAILED, "the skill's command gave non-finite torques")
             return self._hold_now(tick, "skill failed")
         return tau

@@ -249,7 +249,7 @@ class SafetyMonitor:
         """Check the stop conditions at one tick; return a newly tripped one, or None.
         ``force_n`` is the contact force magnitude (NaN when no F/T sample is available)."""
         sev, worst = self._severity, self._worst
-        _severities(
+        past = _severities(
             q,
             dq,
             position_m,
@@ -266,10 +266,13 @@ class SafetyMonitor:
             over = force_n - self.config.max_force_n
             self._force_over = self._force_over + 1 if over > 0.0 else 0
             debounced = self._force_over >= self.config.force_debounce_samples
-            sev[3] = over if debounced else min(over, 0.0)
+            force = over if debounced else min(over, 0.0)
         else:
             self._force_over = 0
-            sev[3] = -math.inf
+            force = -math.inf
+        sev[3] = force
+        if past <= 0.0 and force <= 0.0 and not self._tripped:
+            return None  # the common case, without the loop below (1 µs of each tick)
         found: Violation | None = None
         for i, name in enumerate(CONDITIONS):
             s = float(sev[i])
@@ -394,7 +397,8 @@ def _severities(
     q, dq, position, q_lo_stop, q_hi_stop, dq_stop, box_lo, box_hi, box_stop, sev, worst
 ):
     """Fill ``sev`` (4,) with how far past each stop line the state is (> 0 means past it; the
-    force entry is left to the caller) and ``worst`` with the worst joint indices."""
+    force entry is left to the caller) and ``worst`` with the worst joint indices; return
+    the largest of the three."""
     sev[0] = -np.inf
     sev[1] = -np.inf
     for i in range(7):
@@ -411,3 +415,4 @@ def _severities(
         gap = max(box_lo[a] - position[a], position[a] - box_hi[a], 0.0)
         outside += gap * gap
     sev[2] = np.sqrt(outside) - box_stop
+    return max(sev[0], sev[1], sev[2])
