@@ -4,6 +4,7 @@ own latency, and the daemon's numbers set over them and over the host floor."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -11,6 +12,7 @@ import time
 
 from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
+from tether.bench.loop_tick import BLOCK_TICKS, measure_loop_tick
 from tether.bench.rig_tick import PHASES, _measure, measure_rig_tick
 from tether.bench.slot_counter import SlotCounter
 from tether.bench.transport_floor import LOOP_PERIOD_US, measure_transport_floor
@@ -28,6 +30,19 @@ def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
     assert sensors["tick"]["p50"] > 0  # type: ignore[index]
     paced = result["paced"]  # the same two rigs, each tick on a 1 ms slot as the daemon's
     assert paced["ticks"] == 200 and paced["with_sensors"]["ticks"] == 200  # type: ignore[index]
+
+
+def test_the_loops_tick_is_timed_beside_the_bare_tick_and_leaves_no_ring_behind() -> None:
+    before = set(os.listdir("/dev/shm"))
+    result = measure_loop_tick(blocks=2)
+    assert result["ticks"] == 2 * BLOCK_TICKS
+    loop, bare = result["loop_tick_us"], result["rig_tick_us"]
+    assert 0 < bare["p50"] <= bare["p99"] and 0 < loop["p50"] <= loop["p99"]  # type: ignore[index]
+    # The loop does all the bare tick does and more (the sensors, safety, the state record).
+    assert result["ratio"] > 1.0  # type: ignore[operator]
+    spread = result["ratio_per_block"]
+    assert spread["min"] <= result["ratio"] <= spread["max"]  # type: ignore[index]
+    assert set(os.listdir("/dev/shm")) <= before  # the loop's rings are unlinked
 
 
 def test_a_paced_rig_tick_starts_on_each_1_ms_slot() -> None:

@@ -759,7 +759,7 @@ def _stop_on_signals(loop: ControlLoop, parent_pid: int) -> None:
     _signal_on_parent_death(signal.SIGUSR1, parent_pid)
 
 
-def _control_loop(
+def control_loop(
     settings: LoopSettings,
     devices: Devices,
     rings: dict[str, RecordRing],
@@ -791,7 +791,7 @@ def _control_loop(
 def main(settings: LoopSettings, requests: Connection, events: Connection, tick_fd: int) -> None:
     """The loop process' body: open the devices, hold the arm, tick until told to end.
     ``tick_fd``: an eventfd written after each state record."""
-    rings = {role: RecordRing.attach(name, _DTYPES[role]) for role, name in settings.rings.items()}
+    rings = {role: RecordRing.attach(name, DTYPES[role]) for role, name in settings.rings.items()}
     loop: ControlLoop
     outputs = PipeEvents(lambda: loop.now_s)
     forwarder = threading.Thread(
@@ -812,7 +812,7 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             gripper = GripperService(
                 devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
             )
-        loop = _control_loop(settings, devices, rings, outputs, state, gripper)
+        loop = control_loop(settings, devices, rings, outputs, state, gripper)
         loop.start()
         _stop_on_signals(loop, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
@@ -846,7 +846,8 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
                 pass
 
 
-_DTYPES = {
+#: The records of each ring, by role (``LoopSettings.rings``).
+DTYPES = {
     "state": records.STATE,
     "skill": records.SKILL,
     "gripper": records.GRIPPER,

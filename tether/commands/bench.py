@@ -37,6 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--franky-sim", action="store_true", help="franka: start franky-sim on --robot-ip first"
     )
     loop.set_defaults(run=_run_loop)
+    _add_tick_parser(names)
     latency = names.add_parser("latency", help="state and command latency through zenoh")
     latency.add_argument("--seconds", type=float, default=5.0, help="measured wall time [s]")
     latency.add_argument("--json", action="store_true", help="print one JSON object")
@@ -168,6 +169,24 @@ def _run_latency(args: argparse.Namespace) -> int:
         args.seconds, processes=args.processes, realtime_priority=args.realtime_priority
     )
     _print(result, args.json)
+    return 0
+
+
+def _add_tick_parser(names: argparse._SubParsersAction) -> None:
+    tick = names.add_parser(
+        "tick", help="the loop's tick beside the bare rig tick, alternating in one process"
+    )
+    tick.add_argument("--blocks", type=int, default=20, help="blocks of 300 ticks of each")
+    tick.add_argument("--json", action="store_true", help="print one JSON object")
+    tick.set_defaults(run=_run_tick)
+
+
+def _run_tick(args: argparse.Namespace) -> int:
+    from tether.bench.loop_tick import measure_loop_tick
+
+    if not 1 <= args.blocks <= 10_000:
+        raise ValueError(f"--blocks: {args.blocks} outside [1, 10000]")
+    _print(measure_loop_tick(args.blocks), args.json)
     return 0
 
 
