@@ -62,6 +62,21 @@ def all_finite(vec):
     return True
 
 
+def _load_kernels() -> None:
+    """Compile the kernels above (or load them from numba's cache) now, at import, for the
+    argument types they meet: not on the first tick of a control loop, where a compile
+    (some 0.3 s on a fresh checkout) would cost a real robot a reflex."""
+    read_only = np.ones(1)
+    read_only.flags.writeable = False  # PandaLimits' arrays are, and np.frombuffer's
+    for vector in (np.zeros(1), read_only):
+        for bound in (np.ones(1), read_only):
+            _all_within(vector, bound)
+        all_finite(vector)
+
+
+_load_kernels()
+
+
 def within(name: str, vec: NDArray[np.float64], low: ArrayLike, high: ArrayLike, unit: str) -> None:
     """Raise naming the first element of ``vec`` outside [low, high]."""
     lo = np.broadcast_to(low, vec.shape)

@@ -222,6 +222,7 @@ class ControlLoop:
             Teach(),
         ):
             tau = controller.torques(tick)
+        all_finite(tau)
         self.safety.shape(tau, state.q, state.dq, tick.terms.jacobian, state.ee_pose[:3, 3])
         self.safety.assess(state.q, state.dq, state.ee_pose[:3, 3], math.nan)
         self.safety.reset()

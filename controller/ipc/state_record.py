@@ -76,7 +76,7 @@ class StateRecord:
             dq,
             tau_j,
             tau_ext,
-            ee_pose,
+            ee_pose.ravel(),  # C order, a view where it is already
             ee_twist,
             wrench_base,
             gripper_width_m,
@@ -114,9 +114,8 @@ def _fill(
         floats[8 + i] = dq[i]
         floats[15 + i] = tau_j[i]
         floats[22 + i] = tau_ext[i]
-    for i in range(4):
-        for j in range(4):
-            floats[29 + 4 * i + j] = ee_pose[i, j]
+    for k in range(16):
+        floats[29 + k] = ee_pose[k]
     for i in range(6):
         floats[45 + i] = ee_twist[i]
         floats[51 + i] = wrench_base[i]
@@ -127,3 +126,10 @@ def _fill(
         floats[62 + i] = torque[i]
     ints[0] = sequence
     ints[1] = events
+
+
+# Compiled (or loaded from numba's cache) at import, not on the loop's first tick: every
+# argument reaches it as a C-ordered vector (``fill`` flattens the pose, which a backend
+# may hand over in another order: libfranka's is column-major).
+_joints, _six = np.zeros(7), np.zeros(6)
+StateRecord().fill(0.0, _joints, _joints, _joints, _joints, np.eye(4), _six, _six, 0.0, None, 0)
