@@ -413,6 +413,8 @@ class LoopHost:
         self.gripper = gripper
         self.events = events
         self.camera_watch: threading.Thread | None = None
+        #: The frame ring the camera streams into (``StartCamera``), made by the I/O process.
+        self.camera_ring = ""
         self.stopping = threading.Event()
 
 
@@ -454,6 +456,7 @@ class StartCamera(OffLoop):
         if not camera.stream_into(RingFrameSink.for_camera(self.ring, camera)):
             camera.close()
             return f"the {camera.backend} camera cannot stream from a process of its own"
+        host.camera_ring = self.ring
         host.camera_watch = threading.Thread(
             target=_watch_stream, args=(host, camera), name="camera-watch", daemon=True
         )
@@ -839,10 +842,25 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
             devices.close()
         outputs.queue.put(None)
         forwarder.join(2.0)
-        for ring in rings.values():
+        _close_rings(rings, settings.parent_pid, host.camera_ring if host is not None else "")
+
+
+def _close_rings(rings: dict[str, RecordRing], parent_pid: int, camera_ring: str) -> None:
+    """Close the rings; with the I/O process gone, remove them too, the camera's frame ring
+    included. It made them and would remove them itself, and Python's resource tracker
+    after it; but a crash that takes the tracker along (a killed process group, a cgroup's
+    OOM kill) would leave them in /dev/shm for good."""
+    orphaned = bool(parent_pid) and os.getppid() != parent_pid
+    for ring in rings.values():
+        try:
+            ring.close()
+        except BufferError:  # a reader's view is still alive: the exit frees it
+            pass
+    if orphaned:
+        for name in [ring.name for ring in rings.values()] + ([camera_ring] if camera_ring else []):
             try:
-                ring.close()
-            except BufferError:  # a reader's view is still alive: the exit frees it
+                RecordRing.remove(name)
+            except FileNotFoundError:  # the tracker was quicker
                 pass
 
 

@@ -169,6 +169,15 @@ class RecordRing:
             raise
         return cls(shm, dtype)
 
+    @staticmethod
+    def remove(name: str) -> None:
+        """Remove the ring called ``name``, whoever made it (its creator is gone): the block
+        lives on until the last process that maps it closes it. Raises FileNotFoundError if
+        there is none."""
+        shm = SharedMemory(name=name)  # registered with the tracker, and unregistered by
+        shm.close()  # unlink: the two balance
+        shm.unlink()
+
     @property
     def name(self) -> str:
         return self._shm.name

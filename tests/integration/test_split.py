@@ -302,17 +302,32 @@ def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> 
         daemon.stop()
 
 
-def test_killing_the_io_process_makes_the_loop_hold_end_control_and_exit() -> None:
+def _rings_in_shm() -> set[str]:
+    return {name for name in os.listdir("/dev/shm") if name.startswith("psm_")}
+
+
+@pytest.mark.parametrize("with_helpers", [False, True], ids=["alone", "with-its-helpers"])
+def test_killing_the_io_process_makes_the_loop_hold_end_control_and_exit(
+    with_helpers: bool,
+) -> None:
+    before = _rings_in_shm()
     daemon = DaemonProcess(SPLIT_ARGS).start()
     try:
         with TetherClient(transport=daemon.transport, name="kill-io") as client:
             loop = loop_process(daemon)
             assert client.state().mode == "hold"
-            os.kill(daemon.pid, signal.SIGKILL)
+            assert _rings_in_shm() - before  # the I/O process made the rings
+            # With its helpers (multiprocessing's resource tracker), as a killed process
+            # group or an OOM kill of the cgroup would take them: then nothing it started
+            # removes the rings, and the loop process must.
+            helpers = [c for c in children(daemon.pid) if c[0] != loop[0]] if with_helpers else []
+            for pid in [daemon.pid, *(c[0] for c in helpers)]:
+                os.kill(pid, signal.SIGKILL)
             # The loop holds for its shutdown ticks, ends control and exits on its own.
             wait_for(lambda: not alive(loop), 10.0, "the loop process to exit")
             with pytest.raises(ClientError):
                 client.info()
+            wait_for(lambda: not _rings_in_shm() - before, 5.0, "the rings to be removed")
     finally:
         daemon.stop()
 
