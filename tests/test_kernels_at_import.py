@@ -17,6 +17,7 @@ import numpy as np
 from controller.ipc import state_record
 from drivers import validation
 from drivers.arm import TorqueCommand, validate_arm_command
+from drivers.force_torque import WrenchSample
 from drivers.panda.limits import PANDA_LIMITS
 
 kernels = {"all_within": validation._all_within, "all_finite": validation.all_finite,
@@ -26,7 +27,8 @@ tau = np.zeros(7)
 validate_arm_command(TorqueCommand(tau), PANDA_LIMITS)  # a tick's command
 validation.all_finite(tau)
 pose = np.asfortranarray(np.eye(4))  # libfranka's O_T_EE is column-major
-sample = (0.1, np.zeros(6)[:3], np.zeros(6)[3:], 7)  # an F/T sample's views
+wrench = np.zeros(6)
+sample = WrenchSample(0.1, 7, wrench[:3], wrench[3:])  # as the F/T backends hand it out
 state_record.StateRecord().fill(0.1, tau, tau, tau, tau, pose, np.zeros(6), np.zeros(6),
                                 0.04, sample, 3)
 print(json.dumps({"at_import": at_import,

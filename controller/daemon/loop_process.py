@@ -211,9 +211,7 @@ class RingState:
             ee_twist,
             wrench_base,
             gripper_width_m,
-            None
-            if sample is None
-            else (sample.time_s, sample.force_n, sample.torque_nm, sample.sequence),
+            sample,
             self.events_sent(),
         )
         r = self._record.record
@@ -767,11 +765,19 @@ def control_loop(
     devices: Devices,
     rings: dict[str, RecordRing],
     outputs: PipeEvents,
-    state: RingState,
-    gripper: GripperService | None,
-) -> ControlLoop:
-    """The loop over ``devices``, its outputs and its commands on the rings."""
-    return ControlLoop(
+    tick_fd: int,
+    lossless: bool,
+) -> tuple[ControlLoop, RingState, GripperService | None]:
+    """The loop over ``devices``, its outputs and its commands on the rings, with its state
+    output (``RingState``: ``tick_fd``, ``lossless``) and the gripper's poller, if any."""
+    state = RingState(rings["state"], tick_fd, lossless)
+    outputs.pair_with(state)
+    gripper = None
+    if devices.gripper is not None:
+        gripper = GripperService(
+            devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
+        )
+    loop = ControlLoop(
         devices.arm,
         devices.force_torque,
         (lambda: gripper.width_m) if gripper is not None else (lambda: math.nan),
@@ -789,6 +795,7 @@ def control_loop(
         identity_in_key=settings.identity_in_key,
         skill_pub=RingSkill(rings["skill"]),
     )
+    return loop, state, gripper
 
 
 def main(settings: LoopSettings, requests: Connection, events: Connection, tick_fd: int) -> None:
@@ -808,14 +815,9 @@ def main(settings: LoopSettings, requests: Connection, events: Connection, tick_
         plugin = load_plugin(settings.devices.arm_backend())
         devices = open_devices(settings.devices, settings.robot, plugin)
         plugin.attach(devices)
-        state = RingState(rings["state"], tick_fd, lossless=not devices.arm.real_time)
-        outputs.pair_with(state)
-        gripper = None
-        if devices.gripper is not None:
-            gripper = GripperService(
-                devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
-            )
-        loop = control_loop(settings, devices, rings, outputs, state, gripper)
+        loop, state, gripper = control_loop(
+            settings, devices, rings, outputs, tick_fd, lossless=not devices.arm.real_time
+        )
         loop.start()
         _stop_on_signals(loop, settings.parent_pid)
         host = LoopHost(loop, devices, plugin, gripper, outputs)
@@ -856,12 +858,14 @@ def _close_rings(rings: dict[str, RecordRing], parent_pid: int, camera_ring: str
             ring.close()
         except BufferError:  # a reader's view is still alive: the exit frees it
             pass
-    if orphaned:
-        for name in [ring.name for ring in rings.values()] + ([camera_ring] if camera_ring else []):
-            try:
+    if not orphaned:
+        return
+    for name in [*(ring.name for ring in rings.values()), camera_ring]:
+        try:
+            if name:  # no camera ring: the camera never streamed
                 RecordRing.remove(name)
-            except FileNotFoundError:  # the tracker was quicker
-                pass
+        except FileNotFoundError:  # the tracker was quicker
+            pass
 
 
 #: The records of each ring, by role (``LoopSettings.rings``).

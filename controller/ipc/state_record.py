@@ -15,6 +15,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from controller.ipc.records import STATE
+from drivers.force_torque import WrenchSample
 
 #: Where ``_fill`` puts each field: its first float64 (then int64) in the record.
 _WORDS = {
@@ -62,12 +63,11 @@ class StateRecord:
         ee_twist: NDArray[np.float64],
         wrench_base: NDArray[np.float64],
         gripper_width_m: float,
-        ft: tuple[float, NDArray[np.float64], NDArray[np.float64], int] | None,
+        sample: WrenchSample | None,
         events: int,
     ) -> None:
-        """Set the numbers; ``ft`` is an F/T sample's (time [s], force [N], torque [Nm],
-        sequence), or None (``ft_valid`` is the caller's to set)."""
-        ft_time, force, torque, sequence = (np.nan, _ZEROS3, _ZEROS3, 0) if ft is None else ft
+        """Set the numbers; without a ``sample`` its fields read NaN and zeros
+        (``ft_valid`` is the caller's to set)."""
         _fill(
             self._floats,
             self._ints,
@@ -80,10 +80,10 @@ class StateRecord:
             ee_twist,
             wrench_base,
             gripper_width_m,
-            ft_time,
-            force,
-            torque,
-            sequence,
+            np.nan if sample is None else sample.time_s,
+            _ZEROS3 if sample is None else sample.force_n,
+            _ZEROS3 if sample is None else sample.torque_nm,
+            0 if sample is None else sample.sequence,
             events,
         )
 
@@ -128,8 +128,12 @@ def _fill(
     ints[1] = events
 
 
-# Compiled (or loaded from numba's cache) at import, not on the loop's first tick: every
-# argument reaches it as a C-ordered vector (``fill`` flattens the pose, which a backend
-# may hand over in another order: libfranka's is column-major).
-_joints, _six = np.zeros(7), np.zeros(6)
-StateRecord().fill(0.0, _joints, _joints, _joints, _joints, np.eye(4), _six, _six, 0.0, None, 0)
+def _load_kernel() -> None:
+    """Compile ``_fill`` (or load it from numba's cache) now, at import, not on the loop's
+    first tick: every argument reaches it as a C-ordered vector (``fill`` flattens the pose,
+    which a backend may hand over in another order: libfranka's is column-major)."""
+    joints, six = np.zeros(7), np.zeros(6)
+    StateRecord().fill(0.0, joints, joints, joints, joints, np.eye(4), six, six, 0.0, None, 0)
+
+
+_load_kernel()

@@ -14,6 +14,7 @@ from controller.ipc import records
 from controller.ipc.records import get_text, put_text
 from controller.ipc.ring import RecordRing, RingError
 from controller.ipc.state_record import StateRecord
+from drivers.force_torque import WrenchSample
 from tether.bench.ipc import run_ipc_bench
 
 RECORD = np.dtype([("n", "<u8"), ("q", "<f8", (7,)), ("check", "<u8")])
@@ -174,83 +175,85 @@ def test_the_ipc_bench_passes_every_record_through_both_channels() -> None:
     assert ring["latency_us"]["p50"] > 0 and pipe["write_us"]["p50"] > 0
 
 
-def test_a_state_record_copies_whole_in_every_form_a_caller_hands_over() -> None:
-    # A contiguous record goes as bytes; a numpy scalar or a strided buffer field by field.
+@pytest.fixture
+def state_ring() -> Iterator[RecordRing]:
+    """A ring of four ``STATE`` records, removed afterwards."""
     made = RecordRing.create(records.STATE, 4)
     try:
-        rec = np.zeros((), records.STATE)
-        rec["time_s"], rec["q"], rec["ee_pose"] = 1.5, np.arange(7.0), np.eye(4)
-        rec["active_skill"] = put_text("öffnen", 64)
-        rec["errors"] = put_text("joint 3 near its limit\nF/T sensor silent", 512)
-        rec["ft_sequence"] = -3
-        reader = made.reader()
-        made.write(rec)
-        made.write(rec[()])
-        strided = np.zeros(4, records.STATE)[::2]
-        assert reader.read(strided).count == 2
-        contiguous = np.zeros(2, records.STATE)
-        assert made.reader(from_start=True).read(contiguous).count == 2
-        for got in (*strided, *contiguous):
-            v = records.StateValues._make(got.item())
-            assert v.time_s == 1.5 and v.q.tolist() == list(range(7)) and v.ft_sequence == -3
-            assert (v.ee_pose == np.eye(4)).all()
-            assert get_text(v.active_skill) == "öffnen"
-            assert get_text(v.errors).split("\n")[1] == "F/T sensor silent"
+        yield made
     finally:
         made.close()
         made.unlink()
 
 
-def test_a_filled_state_record_reads_back_field_for_field_through_the_ring() -> None:
+def test_a_state_record_copies_whole_in_every_form_a_caller_hands_over(
+    state_ring: RecordRing,
+) -> None:
+    # A contiguous record goes as bytes; a numpy scalar or a strided buffer field by field.
+    rec = np.zeros((), records.STATE)
+    rec["time_s"], rec["q"], rec["ee_pose"] = 1.5, np.arange(7.0), np.eye(4)
+    rec["active_skill"] = put_text("öffnen", 64)
+    rec["errors"] = put_text("joint 3 near its limit\nF/T sensor silent", 512)
+    rec["ft_sequence"] = -3
+    reader = state_ring.reader()
+    state_ring.write(rec)
+    state_ring.write(rec[()])
+    strided = np.zeros(4, records.STATE)[::2]
+    assert reader.read(strided).count == 2
+    contiguous = np.zeros(2, records.STATE)
+    assert state_ring.reader(from_start=True).read(contiguous).count == 2
+    for got in (*strided, *contiguous):
+        v = records.StateValues._make(got.item())
+        assert v.time_s == 1.5 and v.q.tolist() == list(range(7)) and v.ft_sequence == -3
+        assert (v.ee_pose == np.eye(4)).all()
+        assert get_text(v.active_skill) == "öffnen"
+        assert get_text(v.errors).split("\n")[1] == "F/T sensor silent"
+
+
+def test_a_filled_state_record_reads_back_field_for_field_through_the_ring(
+    state_ring: RecordRing,
+) -> None:
     # StateRecord writes STATE's numbers through raw views in one compiled call: each must
     # land in its own field, and the row must travel whole.
-    made = RecordRing.create(records.STATE, 4)
-    try:
-        rec = StateRecord()
-        values = {name: np.arange(7.0) + 10 * k for k, name in enumerate(("q", "dq", "tau_j"))}
-        pose = np.arange(16.0).reshape(4, 4)
-        rec.fill(
-            2.5,
-            values["q"],
-            values["dq"],
-            values["tau_j"],
-            -np.arange(7.0),
-            pose,
-            np.full(6, 0.5),
-            np.full(6, -0.25),
-            0.04,
-            (2.499, np.array([1.0, 2.0, 3.0]), np.array([-1.0, -2.0, -3.0]), 77),
-            12,
-        )
-        rec.record["mode"], rec.record["world"] = 3, 2
-        rec.record["active_skill"] = put_text("latch", 64)
-        made.write_row(rec.row)
-        got = np.zeros(1, records.STATE)
-        assert made.reader(from_start=True).read(got).count == 1
-        v = records.StateValues._make(got[0].item())
-        assert v.time_s == 2.5 and v.gripper_width_m == 0.04
-        for name, expected in values.items():
-            assert getattr(v, name).tolist() == expected.tolist()
-        assert v.tau_ext.tolist() == (-np.arange(7.0)).tolist()
-        assert (v.ee_pose == pose).all()
-        assert v.ee_twist.tolist() == [0.5] * 6 and v.wrench_base.tolist() == [-0.25] * 6
-        assert v.ft_time_s == 2.499 and v.ft_sequence == 77 and v.events == 12
-        assert v.ft_force_n.tolist() == [1, 2, 3] and v.ft_torque_nm.tolist() == [-1, -2, -3]
-        assert (v.mode, v.world, get_text(v.active_skill)) == (3, 2, "latch")
-        q, dq, tau_j = values.values()
-        rec.fill(2.6, q, dq, tau_j, -np.arange(7.0), pose, np.zeros(6), np.zeros(6), 0.0, None, 12)
-        assert np.isnan(rec.record["ft_time_s"][0]) and rec.record["ft_sequence"][0] == 0
-    finally:
-        made.close()
-        made.unlink()
+    rec = StateRecord()
+    values = {name: np.arange(7.0) + 10 * k for k, name in enumerate(("q", "dq", "tau_j"))}
+    pose = np.arange(16.0).reshape(4, 4)
+    rec.fill(
+        2.5,
+        values["q"],
+        values["dq"],
+        values["tau_j"],
+        -np.arange(7.0),
+        pose,
+        np.full(6, 0.5),
+        np.full(6, -0.25),
+        0.04,
+        WrenchSample(2.499, 77, np.array([1.0, 2.0, 3.0]), np.array([-1.0, -2.0, -3.0])),
+        12,
+    )
+    rec.record["mode"], rec.record["world"] = 3, 2
+    rec.record["active_skill"] = put_text("latch", 64)
+    state_ring.write_row(rec.row)
+    got = np.zeros(1, records.STATE)
+    assert state_ring.reader(from_start=True).read(got).count == 1
+    v = records.StateValues._make(got[0].item())
+    assert v.time_s == 2.5 and v.gripper_width_m == 0.04
+    for name, expected in values.items():
+        assert getattr(v, name).tolist() == expected.tolist()
+    assert v.tau_ext.tolist() == (-np.arange(7.0)).tolist()
+    assert (v.ee_pose == pose).all()
+    assert v.ee_twist.tolist() == [0.5] * 6 and v.wrench_base.tolist() == [-0.25] * 6
+    assert v.ft_time_s == 2.499 and v.ft_sequence == 77 and v.events == 12
+    assert v.ft_force_n.tolist() == [1, 2, 3] and v.ft_torque_nm.tolist() == [-1, -2, -3]
+    assert (v.mode, v.world, get_text(v.active_skill)) == (3, 2, "latch")
+    q, dq, tau_j = values.values()
+    rec.fill(2.6, q, dq, tau_j, -np.arange(7.0), pose, np.zeros(6), np.zeros(6), 0.0, None, 12)
+    assert np.isnan(rec.record["ft_time_s"][0]) and rec.record["ft_sequence"][0] == 0
 
 
-def test_a_row_of_the_wrong_size_is_refused_and_nothing_is_written() -> None:
-    made = RecordRing.create(records.STATE, 4)
-    try:
-        with pytest.raises(RingError, match="not one record"):
-            made.write_row(np.zeros(1, np.uint8))  # would broadcast into the whole slot
-        assert made.written == 0
-    finally:
-        made.close()
-        made.unlink()
+def test_a_row_of_the_wrong_size_is_refused_and_nothing_is_written(
+    state_ring: RecordRing,
+) -> None:
+    with pytest.raises(RingError, match="not one record"):
+        state_ring.write_row(np.zeros(1, np.uint8))  # would broadcast into the whole slot
+    assert state_ring.written == 0

@@ -26,16 +26,8 @@ import numpy as np
 
 from controller.daemon.config import DaemonConfig
 from controller.daemon.devices import DeviceChoice, open_devices
-from controller.daemon.gripper import GripperService
 from controller.daemon.loop import ControlLoop
-from controller.daemon.loop_process import (
-    DTYPES,
-    LoopSettings,
-    PipeEvents,
-    RingGripper,
-    RingState,
-    control_loop,
-)
+from controller.daemon.loop_process import DTYPES, LoopSettings, PipeEvents, control_loop
 from controller.daemon.plugins import load_plugin
 from controller.ipc.ring import RecordRing
 from controller.laws import CartesianImpedance, ModelTerms
@@ -113,13 +105,8 @@ def _loop_ticks() -> Iterator[Callable[[], None]]:
         plugin.attach(devices)
         loop: ControlLoop
         outputs = PipeEvents(lambda: loop.now_s)
-        state = RingState(rings["state"], tick_fd)
-        outputs.pair_with(state)
-        if devices.gripper is not None:
-            gripper = GripperService(
-                devices.gripper, RingGripper(rings["gripper"]), settings.gripper_rate_hz
-            )
-        loop = control_loop(settings, devices, rings, outputs, state, gripper)
+        # Not lossless: no publisher acknowledges the records here, and none need be kept.
+        loop, _, gripper = control_loop(settings, devices, rings, outputs, tick_fd, False)
         loop.start()
 
         def tick() -> None:
