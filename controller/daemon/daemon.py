@@ -81,6 +81,12 @@ log = logging.getLogger(__name__)
 COLLECT_PERIOD_S = 30.0
 #: Ring capacity of the command subscribers: the loop drains them every tick.
 COMMAND_RING = 8
+#: The I/O process' switch interval [s] with the loop in a process of its own: no loop here
+#: needs the interpreter lock kept, and a command's callback that wakes waits for the lock
+#: from the state publisher up to this long, on its way to the loop. Five A/B pairs of
+#: ``tether bench latency`` against the loop's 200 µs: command p99 1.41–1.62 ms at 50 µs,
+#: 1.53–1.72 ms at 200 µs, lower in 4 of 5 pairs (docs/architecture.md, "Timing").
+IO_SWITCH_INTERVAL_S = 50e-6
 
 
 def check_exposure(transport: TransportConfig, real_devices: bool) -> None:
@@ -453,10 +459,10 @@ class Daemon:
                 "loop_pid": hello.pid,
             },
         )
-        # Here too a thread that wakes (a command's callback) should get the interpreter
-        # lock from the publisher thread quickly: it is on its way to the loop.
+        # A thread that wakes (a command's callback) should get the interpreter lock from
+        # the publisher thread quickly: it is on its way to the loop.
         interval = sys.getswitchinterval()
-        sys.setswitchinterval(self.config.switch_interval_s)
+        sys.setswitchinterval(min(IO_SWITCH_INTERVAL_S, self.config.switch_interval_s))
         try:
             loop.run()
         finally:

@@ -51,7 +51,7 @@ from controller.daemon.skills.runner import SkillRunner
 from controller.daemon.timing import LoopTiming, Pacer
 from controller.daemon.watchdog import CommandWatchdog
 from controller.daemon.wrench_frame import wrench_in_base
-from controller.laws import ModelTerms
+from controller.laws import ModelTerms, kernels
 from controller.laws.teach import TEACH_DAMPING
 from drivers.arm import Arm, ArmState, ControlMode, TorqueCommand
 from drivers.errors import ControlError, DeviceTimeoutError, DriverError
@@ -446,7 +446,7 @@ class ControlLoop:
         self.dt_s = state.time_s - self.now_s if 0.0 < state.time_s - self.now_s < 0.01 else 0.001
         self.now_s = state.time_s
         terms = ModelTerms.of(self.arm.model, state)
-        ee_twist = terms.jacobian @ state.dq
+        ee_twist = kernels.ee_twist(terms.jacobian, state.dq)
         wrench_base, force = self._wrench(state)
         tick = Tick(state, terms, ee_twist, wrench_base, force, self.dt_s)
         self.tick = tick

@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from controller.daemon.modes import CommandExecutor, Tick
 from controller.daemon.skills.base import Wrench
-from controller.laws import ModelTerms, operational_space_torques, pose_error
+from controller.laws import ModelTerms, kernels, operational_space_torques, pose_error
 from controller.laws.kernels import joint_limit_avoidance
 from controller.laws.pose_error import rotation_error
 from drivers.arm import ArmState
 from drivers.panda.kinematics import pose_jacobian
 from drivers.panda.limits import PANDA_LIMITS, PandaLimits
+from drivers.spatial import pose_error as reference_pose_error
 from drivers.spatial import so3_exp
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
@@ -43,6 +45,41 @@ def test_task_torques_are_jacobian_transpose_times_wrench(seed: int, wrench: np.
     jac = _random_jacobian(seed)
     dyn = np.arange(7.0)
     assert np.allclose(operational_space_torques(jac, wrench, dyn), jac.T @ wrench + dyn)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 10_000))
+def test_the_compiled_impedance_law_is_eq_5_written_in_numpy(seed: int) -> None:
+    """The kernel's loops and its own 6×6 solve give what numpy's ``@`` and ``solve`` give."""
+    rng = np.random.default_rng(seed)
+    jac = _random_jacobian(seed)
+    q, dq, q_nominal, coriolis = rng.normal(size=(4, 7))
+    pose, target = np.eye(4), np.eye(4)
+    pose[:3, :3], target[:3, :3] = so3_exp(rng.uniform(-2, 2, 3)), so3_exp(rng.uniform(-2, 2, 3))
+    pose[:3, 3], target[:3, 3] = rng.normal(size=3), rng.normal(size=3)
+    target_twist, feedforward, stiffness, damping = rng.normal(size=(4, 6))
+    wrench = (
+        stiffness * reference_pose_error(target, pose)
+        + damping * (target_twist - jac @ dq)
+        + feedforward
+    )
+    tau_null = 8.0 * (q_nominal - q) - 2.0 * dq
+    projected = np.linalg.solve(jac @ jac.T, jac @ tau_null)
+    expected = jac.T @ (wrench - projected) + coriolis + tau_null
+    tau = kernels.impedance_torques(
+        jac, q, dq, pose, target, target_twist, feedforward, stiffness, damping, q_nominal,
+        8.0, 2.0, coriolis,
+    )  # fmt: skip
+    assert np.allclose(tau, expected, rtol=1e-9, atol=1e-9)
+    assert np.allclose(kernels.ee_twist(jac, dq), jac @ dq, rtol=1e-12, atol=1e-12)
+
+
+def test_a_jacobian_without_rank_raises_as_numpys_solve_does() -> None:
+    jac = np.zeros((6, 7))
+    with pytest.raises(np.linalg.LinAlgError, match="(?i)singular"):
+        np.linalg.solve(jac @ jac.T, np.zeros(6))
+    with pytest.raises(np.linalg.LinAlgError, match="(?i)singular"):
+        kernels.operational_space_torques(jac, np.zeros(6), np.zeros(7), np.ones(7))
 
 
 @settings(max_examples=100, deadline=None)
