@@ -10,10 +10,14 @@ import sys
 import threading
 import time
 
+import pytest
+
 from tether.bench.latency import latency_ratios
 from tether.bench.loop import _ratios
 from tether.bench.loop_tick import BLOCK_TICKS, measure_loop_tick
 from tether.bench.rig_tick import PHASES, _measure, measure_rig_tick
+from tether.bench.sim import BLOCK_TICKS as SIM_BLOCK_TICKS
+from tether.bench.sim import run_sim_bench
 from tether.bench.slot_counter import SlotCounter
 from tether.bench.transport_floor import LOOP_PERIOD_US, measure_transport_floor
 
@@ -30,6 +34,16 @@ def test_the_bare_rig_tick_is_timed_phase_by_phase() -> None:
     assert sensors["tick"]["p50"] > 0  # type: ignore[index]
     paced = result["paced"]  # the same two rigs, each tick on a 1 ms slot as the daemon's
     assert paced["ticks"] == 200 and paced["with_sensors"]["ticks"] == 200  # type: ignore[index]
+
+
+def test_the_sim_bench_times_bare_physics_beside_the_rig_on_the_rigs_own_state() -> None:
+    ticks = 3 * SIM_BLOCK_TICKS
+    result = run_sim_bench(seconds=ticks / 1000)
+    assert result["ticks"] == ticks
+    rig, physics = result["steps_per_s"], result["physics_only_steps_per_s"]
+    assert 0 < rig < physics  # type: ignore[operator]  # the rig steps the physics and more
+    assert result["ratio"] == pytest.approx(rig / physics, rel=0.01)  # type: ignore[operator]
+    assert result["tracking_error_mm"]["rms"] < 50  # type: ignore[index]  # the law tracks
 
 
 def test_the_loops_tick_is_timed_beside_the_bare_tick_and_leaves_no_ring_behind() -> None:

@@ -5,6 +5,12 @@ reflex checks), the model terms, the control law, and a validated ``write_once``
 target pose sweeps a 5 cm circle so the law works for its torques; in a mechanism scene it
 follows the mechanism's opening path and back instead (the hand holds the knob, so the pin
 slides along the housing's walls: the contact load of a trial).
+
+The reference, ``physics_only_steps_per_s``, is ``mj_step`` alone on a copy of the rig's
+MjData, its torques held. The two alternate in blocks of ``BLOCK_TICKS``, so that a slow
+moment of the host falls on both alike: timed one after the other, seconds apart, their
+ratio moved by a third between runs of the same build on these shared hosts. ``ratio`` is
+the rig's steps per second over the reference's.
 """
 
 from __future__ import annotations
@@ -18,6 +24,9 @@ from controller.laws import CartesianImpedance, ModelTerms
 from drivers.arm import ControlMode, TorqueCommand
 from sim.backends.arm import SimArm
 from sim.oracle import Oracle
+
+#: Ticks per block; the rig's blocks and the physics-only ones alternate.
+BLOCK_TICKS = 500
 
 
 def run_sim_bench(seconds: float = 10.0, scene: str = "empty") -> dict[str, object]:
@@ -36,20 +45,26 @@ def run_sim_bench(seconds: float = 10.0, scene: str = "empty") -> dict[str, obje
         durations = np.empty(ticks)
         path = _target_path(arm, start, ticks)
         errors = []
-        began = time.perf_counter()
-        for i in range(ticks):
-            t0 = time.perf_counter()
-            state = arm.read_once()
-            target = path[i]
-            tau = law.torques(state, ModelTerms.of(arm.model, state), target)
-            arm.write_once(TorqueCommand(tau))
-            durations[i] = time.perf_counter() - t0
-            if i % 10 == 0:  # sampled, to keep the bookkeeping out of the measurement
-                errors.append(state.ee_pose[:3, 3] - target[:3, 3])
-        wall = time.perf_counter() - began
+        model, physics_data = arm.world.model, mujoco.MjData(arm.world.model)
+        wall = physics_wall = 0.0
+        for first in range(0, ticks, BLOCK_TICKS):
+            block = range(first, min(first + BLOCK_TICKS, ticks))
+            began = time.perf_counter()
+            for i in block:
+                t0 = time.perf_counter()
+                state = arm.read_once()
+                target = path[i]
+                tau = law.torques(state, ModelTerms.of(arm.model, state), target)
+                arm.write_once(TorqueCommand(tau))
+                durations[i] = time.perf_counter() - t0
+                if i % 10 == 0:  # sampled, to keep the bookkeeping out of the measurement
+                    errors.append(state.ee_pose[:3, 3] - target[:3, 3])
+            wall += time.perf_counter() - began
+            with arm.world.lock:  # the reference steps the rig's own state and torques
+                mujoco.mj_copyData(physics_data, model, arm.world.data)
+            physics_wall += _physics_only_wall(model, physics_data, len(block))
         error = np.linalg.norm(np.array(errors[100:]), axis=1)  # after the first second
         arm.stop_control()
-        physics = _physics_only_rate(arm.world.model)
     return {
         "benchmark": "sim",
         "scene": scene,
@@ -60,7 +75,8 @@ def run_sim_bench(seconds: float = 10.0, scene: str = "empty") -> dict[str, obje
             "p50": round(float(np.percentile(durations, 50) * 1e6), 2),
             "p99": round(float(np.percentile(durations, 99) * 1e6), 2),
         },
-        "physics_only_steps_per_s": round(physics, 1),
+        "physics_only_steps_per_s": round(ticks / physics_wall, 1),
+        "ratio": round(physics_wall / wall, 3),
         "tracking_error_mm": {
             "rms": round(float(np.sqrt(np.mean(error**2)) * 1e3), 3),
             "max": round(float(error.max() * 1e3), 3),
@@ -82,10 +98,9 @@ def _target_path(arm: SimArm, start: np.ndarray, ticks: int) -> np.ndarray:
     return path
 
 
-def _physics_only_rate(model: mujoco.MjModel, steps: int = 5000) -> float:
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
+def _physics_only_wall(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
+    """Wall time [s] of ``steps`` bare ``mj_step`` calls on ``data``."""
     began = time.perf_counter()
     for _ in range(steps):
         mujoco.mj_step(model, data)
-    return steps / (time.perf_counter() - began)
+    return time.perf_counter() - began
