@@ -267,6 +267,22 @@ def _deliver(kept: deque[Kept], number: int, sequence: int, write: FrameWriter) 
             write(captured, sequence, color, depth)
 
 
+def _schedule_as_batch() -> None:
+    """SCHED_BATCH for this process' threads and the llvmpipe threads it starts. Rendering is
+    CPU-bound (some 0.7 of a core at 15 Hz); a batch task keeps its share of the CPU but does
+    not preempt a running task when it wakes, here the control loop spinning to its next 1 ms
+    slot. Five A/B pairs of ``tether bench loop --camera``: a late fraction of 0.0059–0.0137
+    against 0.0079–0.0136, lower in four, the camera at 15 Hz in all (docs/architecture.md,
+    "The loop in a process of its own"). No privilege is needed; where the policy is
+    refused, the renderer runs as a normal task."""
+    try:
+        threads = [int(tid) for tid in os.listdir("/proc/self/task")]  # numpy's pool's too
+        for tid in threads:
+            os.sched_setscheduler(tid, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):  # not Linux
+        pass
+
+
 def _worker_main(
     model: mujoco.MjModel,
     config: RenderConfig,
@@ -279,6 +295,7 @@ def _worker_main(
     parent_pid: int,
 ) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    _schedule_as_batch()
     h, w = config.height, config.width
     nq, nm = model.nq, model.nmocap
     state_shm, color_shm, depth_shm = (

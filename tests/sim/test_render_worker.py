@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 from sim.render import RenderConfig, RenderWorker
 from sim.rig.names import RigNames
@@ -25,5 +26,24 @@ def test_a_worker_killed_mid_frame_is_seen_dead_not_raised() -> None:
         assert worker.poll() is None
         assert not worker.alive
         assert not worker.request(0.001, d.qpos, d.mocap_pos, d.mocap_quat)
+    finally:
+        worker.close()
+
+
+def test_the_renderer_and_its_threads_run_as_batch_tasks_that_do_not_preempt_the_loop() -> None:
+    world = SimWorld("empty", "fast", seed=0)
+    worker = RenderWorker(world.model, RenderConfig(RigNames.CAMERA, 64, 48))
+    try:
+        d = world.data
+        assert worker.request(0.0, d.qpos, d.mocap_pos, d.mocap_quat)
+        deadline = time.monotonic() + 10.0
+        while worker.poll() is None:  # a frame rendered: llvmpipe's threads are up
+            assert time.monotonic() < deadline, "no frame within 10 s"
+        pid = worker._process.pid
+        assert pid is not None
+        threads = [int(tid) for tid in os.listdir(f"/proc/{pid}/task")]
+        assert len(threads) > 1
+        assert {os.sched_getscheduler(tid) for tid in threads} == {os.SCHED_BATCH}
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER  # this process is left as it was
     finally:
         worker.close()
