@@ -85,7 +85,8 @@ COMMAND_RING = 8
 #: needs the interpreter lock kept, and a command's callback that wakes waits for the lock
 #: from the state publisher up to this long, on its way to the loop. Five A/B pairs of
 #: ``tether bench latency`` against the loop's 200 µs: command p99 1.41–1.62 ms at 50 µs,
-#: 1.53–1.72 ms at 200 µs, lower in 4 of 5 pairs (docs/architecture.md, "Timing").
+#: 1.53–1.72 ms at 200 µs, lower in 4 of 5 pairs (docs/architecture.md,
+#: "The loop in a process of its own").
 IO_SWITCH_INTERVAL_S = 50e-6
 
 
