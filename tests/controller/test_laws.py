@@ -76,9 +76,9 @@ def test_the_compiled_impedance_law_is_eq_5_written_in_numpy(seed: int) -> None:
 
 def test_a_jacobian_without_rank_raises_as_numpys_solve_does() -> None:
     jac = np.zeros((6, 7))
-    with pytest.raises(np.linalg.LinAlgError, match="(?i)singular"):
+    with pytest.raises(np.linalg.LinAlgError, match=r"(?i)singular"):
         np.linalg.solve(jac @ jac.T, np.zeros(6))
-    with pytest.raises(np.linalg.LinAlgError, match="(?i)singular"):
+    with pytest.raises(np.linalg.LinAlgError, match=r"(?i)singular"):
         kernels.operational_space_torques(jac, np.zeros(6), np.zeros(7), np.ones(7))
 
 
