@@ -63,7 +63,7 @@ from controller.daemon.publishers import (
 from controller.daemon.skills.base import LiveState, SkillSpecError
 from controller.ipc import records
 from controller.ipc.records import MODES, StateValues, get_text, put_text
-from controller.ipc.ring import RecordRing
+from controller.ipc.ring import RecordRing, remove_orphaned_rings
 from drivers.arm import ArmState
 from drivers.camera import CameraIntrinsics, RgbdCamera, RgbdFrame
 from drivers.errors import DeviceTimeoutError, DriverError
@@ -105,6 +105,9 @@ class LoopProcess:
         self.now_s = 0.0
         self.mode = Mode.HOLD
         self.active_skill = ""
+        orphans = remove_orphaned_rings()  # left by daemons killed with their helpers
+        if orphans:
+            log.warning("removed %d rings of processes gone: %s", len(orphans), ", ".join(orphans))
         self._rings = {
             "state": RecordRing.create(records.STATE, STATE_RING),
             "skill": RecordRing.create(records.SKILL, SKILL_RING),

@@ -19,6 +19,8 @@ PC's); the sequence words make a torn record detectable, never silently used.
 
 from __future__ import annotations
 
+import os
+import secrets
 import sys
 import zlib
 from collections.abc import Iterator
@@ -26,6 +28,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing import resource_tracker
 from multiprocessing.shared_memory import SharedMemory
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +46,12 @@ HEADER = np.dtype(
 )
 #: A reader retries a record this many times while the writer is in the middle of it.
 TORN_RETRIES = 64
+#: A ring's name: ``tether-ring-<pid namespace>-<creator's pid>-<random>``, so that a later
+#: process can tell the rings of a creator that died without removing them
+#: (``remove_orphaned_rings``).
+NAME_PREFIX = "tether-ring-"
+#: Where Linux keeps POSIX shared memory.
+SHM_DIR = Path("/dev/shm")
 
 
 class RingError(ValueError):
@@ -54,6 +63,53 @@ def layout_id(dtype: np.dtype) -> int:
     built with another layout is refused instead of misreading the bytes."""
     text = repr((dtype.descr, dtype.itemsize)).encode()
     return zlib.crc32(text) | (zlib.adler32(text) << 32)
+
+
+def _pid_namespace() -> str:
+    """This process' pid namespace (its inode), or "" where there is no /proc."""
+    try:
+        return str(os.stat("/proc/self/ns/pid").st_ino)
+    except OSError:
+        return ""
+
+
+def _new_name() -> str:
+    return f"{NAME_PREFIX}{_pid_namespace()}-{os.getpid()}-{secrets.token_hex(4)}"
+
+
+def remove_orphaned_rings(directory: Path = SHM_DIR) -> list[str]:
+    """Remove the rings whose creator is gone; return their names.
+
+    A ring's creator removes it when it ends, and Python's resource tracker after a creator
+    that was killed. A kill that takes the tracker along (a killed process group, a cgroup's
+    OOM kill) leaves the ring in shared memory for good, 1.7 MB a daemon
+    (docs/architecture.md, "The loop in a process of its own"). The daemon calls this as it
+    starts. Only rings made in this pid namespace are judged: a pid from another one means
+    nothing here. A process that still maps a removed ring keeps its memory; only the name
+    goes."""
+    namespace = _pid_namespace()
+    removed = []
+    for path in directory.glob(f"{NAME_PREFIX}*"):
+        ring_namespace, _, rest = path.name.removeprefix(NAME_PREFIX).partition("-")
+        pid = rest.partition("-")[0]
+        if ring_namespace != namespace or not pid.isdigit() or _alive(int(pid)):
+            continue
+        try:
+            path.unlink()
+        except FileNotFoundError:  # its last user was quicker
+            continue
+        removed.append(path.name)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's
+        return True
+    return True
 
 
 @dataclass(frozen=True)
@@ -128,7 +184,8 @@ class RecordRing:
             raise RingError(f"capacity: {capacity}; a ring holds at least 2 records")
         if dtype.hasobject:
             raise RingError(f"dtype: {dtype} has object fields, which cannot be shared")
-        shm = SharedMemory(name=name, create=True, size=cls.size_bytes(dtype, capacity))
+        size = cls.size_bytes(dtype, capacity)
+        shm = SharedMemory(name=name or _new_name(), create=True, size=size)
         header = np.ndarray((1,), HEADER, buffer=shm.buf)
         header[0] = (MAGIC, layout_id(dtype), capacity, 0, 0)
         del header  # a view left alive would keep the block from closing

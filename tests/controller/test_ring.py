@@ -4,15 +4,19 @@ ring of another layout, and whole records across processes while the writer runs
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import subprocess
+import sys
 from collections.abc import Iterator
 from multiprocessing.shared_memory import SharedMemory
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from controller.ipc import records
 from controller.ipc.records import get_text, put_text
-from controller.ipc.ring import RecordRing, RingError
+from controller.ipc.ring import NAME_PREFIX, SHM_DIR, RecordRing, RingError, remove_orphaned_rings
 from controller.ipc.state_record import StateRecord
 from drivers.force_torque import WrenchSample
 from tether.bench.ipc import run_ipc_bench
@@ -257,3 +261,52 @@ def test_a_row_of_the_wrong_size_is_refused_and_nothing_is_written(
     with pytest.raises(RingError, match="not one record"):
         state_ring.write_row(np.zeros(1, np.uint8))  # would broadcast into the whole slot
     assert state_ring.written == 0
+
+
+#: A process that makes a ring and dies without removing it, its resource tracker told to
+#: forget it: as one killed together with its tracker leaves it.
+ORPHAN_MAKER = """
+import os
+from multiprocessing import resource_tracker
+import numpy as np
+from controller.ipc.ring import RecordRing
+ring = RecordRing.create(np.dtype([("x", "<f8")]), 4)
+resource_tracker.unregister(ring._shm._name, "shared_memory")
+print(ring.name, flush=True)
+os._exit(0)
+"""
+
+
+def test_a_ring_whose_maker_died_without_removing_it_is_removed_and_a_live_ones_kept() -> None:
+    made = subprocess.run(
+        [sys.executable, "-c", ORPHAN_MAKER], capture_output=True, text=True, check=True
+    )
+    orphan = made.stdout.strip()
+    assert orphan.startswith(NAME_PREFIX) and (SHM_DIR / orphan).exists()
+    live = RecordRing.create(RECORD, 8)
+    try:
+        assert orphan in remove_orphaned_rings()
+        assert not (SHM_DIR / orphan).exists()
+        assert (SHM_DIR / live.name).exists()  # its maker, this process, is alive
+    finally:
+        live.close()
+        live.unlink()
+
+
+def test_only_rings_of_this_pid_namespace_with_a_dead_maker_are_judged(tmp_path: Path) -> None:
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    dead_pid, namespace = int(gone.stdout), str(os.stat("/proc/self/ns/pid").st_ino)
+    names = {
+        "dead": f"{NAME_PREFIX}{namespace}-{dead_pid}-00ff00ff",
+        "alive": f"{NAME_PREFIX}{namespace}-{os.getpid()}-00ff00ff",
+        "elsewhere": f"{NAME_PREFIX}1-{dead_pid}-00ff00ff",  # another namespace's pid
+        "garbled": f"{NAME_PREFIX}{namespace}-notapid-00ff00ff",
+        "not ours": "psm_00ff00ff",
+    }
+    for name in names.values():
+        (tmp_path / name).write_bytes(b"")
+    assert remove_orphaned_rings(tmp_path) == [names["dead"]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        name for key, name in names.items() if key != "dead"
+    )

@@ -15,6 +15,7 @@ import pytest
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from controller.client import ClientError, RequestRejectedError, TetherClient
+from controller.ipc.ring import NAME_PREFIX
 from controller.protocol import tether_pb2 as pb
 from controller.protocol.wire import encoding_of
 from controller.recording import read_messages
@@ -303,7 +304,7 @@ def test_killing_the_loop_process_stops_the_daemon_with_an_event_saying_so() -> 
 
 
 def _rings_in_shm() -> set[str]:
-    return {name for name in os.listdir("/dev/shm") if name.startswith("psm_")}
+    return {name for name in os.listdir("/dev/shm") if name.startswith(NAME_PREFIX)}
 
 
 @pytest.mark.parametrize("with_helpers", [False, True], ids=["alone", "with-its-helpers"])
