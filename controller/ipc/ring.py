@@ -96,7 +96,7 @@ def remove_orphaned_rings(directory: Path = SHM_DIR) -> list[str]:
             continue
         try:
             path.unlink()
-        except FileNotFoundError:  # its last user was quicker
+        except OSError:  # its last user was quicker, or it is another user's (/dev/shm is sticky)
             continue
         removed.append(path.name)
     return removed

@@ -310,3 +310,16 @@ def test_only_rings_of_this_pid_namespace_with_a_dead_maker_are_judged(tmp_path:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         name for key, name in names.items() if key != "dead"
     )
+
+
+def test_a_ring_that_cannot_be_removed_is_passed_over(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    namespace = str(os.stat("/proc/self/ns/pid").st_ino)
+    (tmp_path / f"{NAME_PREFIX}{namespace}-{int(gone.stdout)}-00ff00ff").write_bytes(b"")
+
+    def refuse(self: Path, missing_ok: bool = False) -> None:
+        raise PermissionError(13, "another user's, in a sticky /dev/shm", str(self))
+
+    monkeypatch.setattr(Path, "unlink", refuse)
+    assert remove_orphaned_rings(tmp_path) == []  # a daemon starting is not held up by it
