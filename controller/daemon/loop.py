@@ -446,7 +446,7 @@ class ControlLoop:
         self.dt_s = state.time_s - self.now_s if 0.0 < state.time_s - self.now_s < 0.01 else 0.001
         self.now_s = state.time_s
         terms = ModelTerms.of(self.arm.model, state)
-        ee_twist = kernels.ee_twist(terms.jacobian, state.dq)
+        ee_twist = kernels.jacobian_product(terms.jacobian, state.dq)
         wrench_base, force = self._wrench(state)
         tick = Tick(state, terms, ee_twist, wrench_base, force, self.dt_s)
         self.tick = tick

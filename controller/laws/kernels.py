@@ -70,14 +70,15 @@ def pose_error(target, current):
 
 
 @njit(cache=True)
-def ee_twist(jacobian, dq):
-    """End-effector twist J q̇ (6,) [m/s; rad/s] (numpy's ``@`` costs 1 µs for these 42 products)."""
+def jacobian_product(jacobian, vector):
+    """J v (6,) for a joint-space ``vector`` (7,): the end-effector twist of q̇, or J τ
+    (numpy's ``@`` costs 1 µs for these 42 products)."""
     rows, dofs = jacobian.shape
     out = np.empty(rows)
     for i in range(rows):
         total = 0.0
         for k in range(dofs):
-            total += jacobian[i, k] * dq[k]
+            total += jacobian[i, k] * vector[k]
         out[i] = total
     return out
 
@@ -91,18 +92,14 @@ def operational_space_torques(jacobian, wrench, tau_dyn, tau_null):
     LAPACK, with copies to Fortran order) than in their arithmetic, some 2 µs a tick."""
     rows, dofs = jacobian.shape
     jjt = np.empty((rows, rows))
-    rhs = np.empty(rows)
     for i in range(rows):
-        total = 0.0
-        for k in range(dofs):
-            total += jacobian[i, k] * tau_null[k]
-        rhs[i] = total
         for j in range(i + 1):
             total = 0.0
             for k in range(dofs):
                 total += jacobian[i, k] * jacobian[j, k]
             jjt[i, j] = total
             jjt[j, i] = total
+    rhs = jacobian_product(jacobian, tau_null)
     _solve_in_place(jjt, rhs)
     out = np.empty(dofs)
     for k in range(dofs):
@@ -177,7 +174,7 @@ def impedance_torques(
     """Cartesian spring-damper to ``target`` plus ``feedforward`` wrench, mapped by eq. 5 with
     a joint spring to ``q_nominal`` in the null space. Returns torques (7,) [Nm]."""
     error = pose_error(target, pose)
-    twist = ee_twist(jacobian, dq)
+    twist = jacobian_product(jacobian, dq)
     rows, dofs = jacobian.shape
     wrench = np.empty(rows)
     for i in range(rows):

@@ -71,7 +71,7 @@ def test_the_compiled_impedance_law_is_eq_5_written_in_numpy(seed: int) -> None:
         8.0, 2.0, coriolis,
     )  # fmt: skip
     assert np.allclose(tau, expected, rtol=1e-9, atol=1e-9)
-    assert np.allclose(kernels.ee_twist(jac, dq), jac @ dq, rtol=1e-12, atol=1e-12)
+    assert np.allclose(kernels.jacobian_product(jac, dq), jac @ dq, rtol=1e-12, atol=1e-12)
 
 
 def test_a_jacobian_without_rank_raises_as_numpys_solve_does() -> None:
